@@ -1,0 +1,1 @@
+"""The ``seeknav`` command line: one module per subcommand, all thin over the library."""

@@ -1,0 +1,70 @@
+"""What every subcommand shares: standard options, progress bars, errors and JSON output."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+__all__ = ["add_seed", "add_out", "add_json", "progress", "print_json", "ensure_out_dir"]
+
+
+def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:
+    parser.add_argument(
+        "--seed", type=int, default=default,
+        help="seed of the run's random generator (default: the scenario's own seed); the same seed gives the same run",
+    )
+
+
+def add_out(parser: argparse.ArgumentParser, default: str | None = None, *, required: bool = False) -> None:
+    parser.add_argument(
+        "--out", type=Path, default=None if default is None else Path(default), required=required, metavar="DIR",
+        help="folder for the outputs (created; files in it are replaced atomically)"
+        + (f" (default: {default})" if default else ""),
+    )
+
+
+def add_json(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+
+
+def ensure_out_dir(path: Path) -> Path:
+    """Create the output folder (and parents); a file in the way is a usage error."""
+    from seeknav.errors import BadInput
+
+    if path.exists() and not path.is_dir():
+        raise BadInput("exists and is not a folder", source=path, field="--out")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def print_json(data: Any) -> None:
+    json.dump(data, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+@contextmanager
+def progress(total: float, description: str, *, enabled: bool | None = None) -> Iterator[Callable[[float], None]]:
+    """A progress bar on a terminal (stderr), nothing otherwise.
+
+    Yields ``update(completed)``, taking the absolute amount done so far.
+    """
+    show = sys.stderr.isatty() if enabled is None else enabled
+    if not show:
+        yield lambda completed: None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        transient=True,
+    ) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda completed: bar.update(task, completed=completed)

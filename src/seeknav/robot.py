@@ -1,0 +1,138 @@
+"""The robot backend interface: what a mission may ask of a robot, whatever drives it.
+
+The simulator implements :class:`Robot`; log replay and hardware backends implement the same
+protocol, so missions and mapping never know which one they drive. Ground truth is *not*
+part of this interface: the simulator exposes it through a separate, explicit API
+(:class:`seeknav.sim.GroundTruth`) that only evaluation code uses.
+
+All calls are non-blocking. Time passes only through :meth:`Robot.step` (the simulator
+simulates, a replay advances the log, hardware waits), so a mission is a loop of
+``read sensors -> decide -> command -> robot.step(dt)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.geometry import Pose2
+from seeknav.sensors.camera import PinholeCamera
+from seeknav.sensors.laser import LaserScan, LaserSpec
+
+__all__ = ["Robot", "Odometry", "CameraFrame", "RobotKind", "StepCommand"]
+
+RobotKind = Literal["differential", "humanoid"]
+
+
+@dataclass(frozen=True, slots=True)
+class Odometry:
+    """The robot's own estimate of where it went (``nav_msgs/Odometry``).
+
+    Parameters
+    ----------
+    stamp
+        Time, seconds.
+    odom_T_base
+        Pose of ``base_link`` in the ``odom`` frame; it drifts from the truth.
+    v, w
+        Measured forward speed (m/s) and turn rate (rad/s).
+    """
+
+    stamp: float
+    odom_T_base: Pose2
+    v: float = 0.0
+    w: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class CameraFrame:
+    """One grayscale camera image (``sensor_msgs/Image``, ``mono8``) and the camera that took it."""
+
+    stamp: float
+    image: NDArray[np.uint8]
+    camera: PinholeCamera
+    frame_id: str = "camera_optical"
+
+    def __post_init__(self) -> None:
+        img = np.asarray(self.image)
+        if img.ndim != 2 or img.dtype != np.uint8:
+            raise ValueError(f"CameraFrame.image must be (rows, cols) uint8, got {img.dtype} {img.shape}")
+        if img.shape != (self.camera.height, self.camera.width):
+            raise ValueError(
+                f"CameraFrame.image is {img.shape[1]}x{img.shape[0]} but the camera is "
+                f"{self.camera.width}x{self.camera.height}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class StepCommand:
+    """One humanoid walk step: the planned displacement of ``base_link`` in its own frame."""
+
+    step: Pose2
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A mobile robot with a 2D laser, a camera and odometry."""
+
+    @property
+    def kind(self) -> RobotKind:
+        """``differential`` (wheeled) or ``humanoid`` (walking)."""
+        ...
+
+    @property
+    def laser_spec(self) -> LaserSpec:
+        """The laser's beams and ranges."""
+        ...
+
+    @property
+    def base_T_laser(self) -> Pose2:
+        """Where the laser sits on the robot."""
+        ...
+
+    @property
+    def camera(self) -> PinholeCamera | None:
+        """The camera (intrinsics and mounting), or ``None`` for a robot without one."""
+        ...
+
+    def now(self) -> float:
+        """The robot's clock, seconds."""
+        ...
+
+    def command_velocity(self, v: float, w: float) -> None:
+        """Drive at forward speed ``v`` (m/s) and turn rate ``w`` (rad/s) until told otherwise.
+
+        A humanoid turns the velocity into walk steps.
+        """
+        ...
+
+    def command_step(self, step: Pose2) -> None:
+        """Queue one walk step (humanoid); a wheeled robot drives the displacement instead."""
+        ...
+
+    def stop(self) -> None:
+        """Stop moving and drop queued steps."""
+        ...
+
+    def is_moving(self) -> bool:
+        """True while a commanded motion or queued step is still being executed."""
+        ...
+
+    def step(self, dt: float) -> None:
+        """Let ``dt`` seconds pass."""
+        ...
+
+    def latest_scan(self) -> LaserScan | None:
+        """The newest laser scan not yet returned, or ``None`` (none new, or the scan was dropped)."""
+        ...
+
+    def latest_image(self) -> CameraFrame | None:
+        """The newest camera frame not yet returned, or ``None``."""
+        ...
+
+    def odometry(self) -> Odometry:
+        """The current odometry."""
+        ...

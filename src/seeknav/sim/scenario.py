@@ -1,0 +1,525 @@
+"""Scenarios: a world, a robot and what it is asked to do, read from YAML.
+
+A scenario file names the world (walls, boxes, posters/landmarks), the robot (kind, start
+pose, laser, camera, motion noise), the goals, an optional driving script and a seed. The
+format is documented, with a commented example, in the README ("Scenario files"); the shipped
+scenarios live in ``seeknav/scenarios``. Any malformed file raises :class:`ConfigError`
+with one line naming the file, the line and the field, e.g.
+``lab.yaml:12: world.walls[3].end: expected a list of 2 numbers, got 'a'``.
+
+Distances are metres, angles in the file are degrees (keys ending in ``_deg``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import cv2
+import numpy as np
+import yaml
+
+from seeknav.assets import texture_path
+from seeknav.errors import ConfigError
+from seeknav.geometry import Pose2
+from seeknav.sensors.camera import CameraMount, PinholeCamera, nao_head_camera, wheeled_robot_camera
+from seeknav.sensors.laser import HOKUYO_URG04LX, SICK_LMS200_1DEG_181, LaserSpec
+from seeknav.sim.motion import DifferentialDriveParams, HumanoidWalkParams
+from seeknav.sim.world import POSTER_ROLES, Box, Poster, Wall, World
+
+__all__ = [
+    "Scenario",
+    "RobotConfig",
+    "LaserConfig",
+    "CameraConfig",
+    "ScriptCommand",
+    "load_scenario",
+    "parse_scenario",
+    "scenario_names",
+    "scenario_path",
+]
+
+LASER_MODELS: dict[str, LaserSpec] = {"urg-04lx": HOKUYO_URG04LX, "sick-lms200": SICK_LMS200_1DEG_181}
+CAMERA_MODELS: dict[str, Callable[..., PinholeCamera]] = {"nao": nao_head_camera, "wheeled": wheeled_robot_camera}
+SCRIPT_COMMANDS = ("forward", "turn_deg", "wait", "velocity")
+
+
+@dataclass(frozen=True, slots=True)
+class LaserConfig:
+    """The simulated laser: its spec, mounting and errors."""
+
+    spec: LaserSpec = HOKUYO_URG04LX
+    base_T_laser: Pose2 = field(default_factory=Pose2.identity)
+    height: float = 0.3
+    range_noise: float = 0.01
+    no_return_prob: float = 0.002
+    drop_prob: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CameraConfig:
+    """The simulated camera: intrinsics and mounting, frame rate and image errors."""
+
+    camera: PinholeCamera = field(default_factory=nao_head_camera)
+    rate_hz: float = 5.0
+    noise_sigma: float = 2.0
+    blur_sigma: float = 0.0
+    lighting_sigma: float = 0.05
+
+
+@dataclass(frozen=True, slots=True)
+class RobotConfig:
+    """The simulated robot."""
+
+    kind: str
+    start: Pose2
+    radius: float
+    laser: LaserConfig
+    camera: CameraConfig | None
+    drive: DifferentialDriveParams = field(default_factory=DifferentialDriveParams)
+    walk: HumanoidWalkParams = field(default_factory=HumanoidWalkParams)
+
+
+@dataclass(frozen=True, slots=True)
+class ScriptCommand:
+    """One line of a driving script: ``forward`` (m), ``turn_deg`` (deg), ``wait`` (s), or
+    ``velocity`` ``(v, w)`` for ``duration`` seconds."""
+
+    kind: str
+    value: float | tuple[float, float]
+    duration: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Scenario:
+    """A world, a robot in it, goals and a script."""
+
+    name: str
+    description: str
+    seed: int
+    world: World
+    robot: RobotConfig
+    goals: tuple[tuple[float, float], ...] = ()
+    script: tuple[ScriptCommand, ...] = ()
+    source: str = "<memory>"
+
+
+# ------------------------------------------------------------------------------- YAML with lines
+class _Doc:
+    """YAML data plus the line of every node, for messages that name file, line and field."""
+
+    def __init__(self, text: str, source: str) -> None:
+        self.source = source
+        self.lines: dict[str, int] = {}
+        try:
+            node = yaml.compose(text, Loader=yaml.SafeLoader)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            problem = getattr(exc, "problem", None) or str(exc)
+            raise ConfigError(
+                f"not valid YAML: {problem}", source=source, line=None if mark is None else mark.line + 1
+            ) from None
+        if node is None:
+            raise ConfigError("the file is empty", source=source)
+        self.data = self._to_python(node, "")
+
+    def _to_python(self, node: yaml.Node, path: str) -> Any:
+        self.lines[path] = node.start_mark.line + 1
+        if isinstance(node, yaml.MappingNode):
+            out: dict[str, Any] = {}
+            for key_node, value_node in node.value:
+                key = str(key_node.value)
+                if key in out:
+                    raise ConfigError(
+                        f"duplicate key {key!r}", source=self.source, line=key_node.start_mark.line + 1, field=path or None
+                    )
+                child = f"{path}.{key}" if path else key
+                out[key] = self._to_python(value_node, child)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [self._to_python(v, f"{path}[{i}]") for i, v in enumerate(node.value)]
+        loader = yaml.SafeLoader("")
+        try:
+            return loader.construct_object(node, deep=True)
+        finally:
+            loader.dispose()
+
+    def error(self, path: str, message: str) -> ConfigError:
+        line = self.lines.get(path)
+        probe = path
+        while line is None and probe:
+            probe = probe.rsplit(".", 1)[0] if "." in probe else ""
+            line = self.lines.get(probe)
+        return ConfigError(message, source=self.source, line=line, field=path or None)
+
+
+class _Fields:
+    """Typed access to one mapping of a scenario, reporting errors with their field path."""
+
+    def __init__(self, doc: _Doc, data: Any, path: str) -> None:
+        if not isinstance(data, dict):
+            raise doc.error(path, f"expected a mapping, got {_kind(data)}")
+        self.doc, self.data, self.path = doc, data, path
+        self.used: set[str] = set()
+
+    def _p(self, key: str) -> str:
+        return f"{self.path}.{key}" if self.path else key
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = ...) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                raise self.doc.error(self._p(key), "missing")
+            return default
+        return self.data[key]
+
+    def number(self, key: str, default: Any = ..., *, min: float | None = None, max: float | None = None,
+               positive: bool = False) -> float:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.doc.error(self._p(key), f"expected a number, got {_kind(value)}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.doc.error(self._p(key), f"must be finite, got {value}")
+        if positive and value <= 0:
+            raise self.doc.error(self._p(key), f"must be > 0, got {value:g}")
+        if min is not None and value < min:
+            raise self.doc.error(self._p(key), f"must be >= {min:g}, got {value:g}")
+        if max is not None and value > max:
+            raise self.doc.error(self._p(key), f"must be <= {max:g}, got {value:g}")
+        return value
+
+    def integer(self, key: str, default: Any = ...) -> int:
+        value = self.raw(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.doc.error(self._p(key), f"expected an integer, got {_kind(value)}")
+        return int(value)
+
+    def string(self, key: str, default: Any = ..., *, choices: tuple[str, ...] | None = None) -> str:
+        value = self.raw(key, default)
+        if not isinstance(value, str):
+            raise self.doc.error(self._p(key), f"expected a string, got {_kind(value)}")
+        if choices is not None and value not in choices:
+            raise self.doc.error(self._p(key), f"must be one of {', '.join(choices)}, got {value!r}")
+        return value
+
+    def boolean(self, key: str, default: Any = ...) -> bool:
+        value = self.raw(key, default)
+        if not isinstance(value, bool):
+            raise self.doc.error(self._p(key), f"expected true or false, got {_kind(value)}")
+        return value
+
+    def vector(self, key: str, n: int, default: Any = ...) -> tuple[float, ...]:
+        value = self.raw(key, default)
+        return _vector(self.doc, value, self._p(key), n)
+
+    def mapping(self, key: str, *, optional: bool = True) -> "_Fields":
+        value = self.raw(key, {} if optional else ...)
+        return _Fields(self.doc, value, self._p(key))
+
+    def items(self, key: str) -> Iterator[tuple[str, Any]]:
+        value = self.raw(key, [])
+        if not isinstance(value, list):
+            raise self.doc.error(self._p(key), f"expected a list, got {_kind(value)}")
+        for i, item in enumerate(value):
+            yield f"{self._p(key)}[{i}]", item
+
+    def finish(self) -> None:
+        """Reject keys that nothing read (a typo must not pass silently)."""
+        unknown = [k for k in self.data if k not in self.used]
+        if unknown:
+            raise self.doc.error(self._p(unknown[0]), f"unknown field (known here: {', '.join(sorted(self.used))})")
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, (dict, list)):
+        return "a mapping" if isinstance(value, dict) else "a list"
+    return repr(value)
+
+
+def _vector(doc: _Doc, value: Any, path: str, n: int) -> tuple[float, ...]:
+    if (
+        not isinstance(value, list)
+        or len(value) != n
+        or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+    ):
+        raise doc.error(path, f"expected a list of {n} numbers, got {_kind(value)}")
+    out = tuple(float(v) for v in value)
+    if not all(math.isfinite(v) for v in out):
+        raise doc.error(path, f"must be finite, got {list(value)}")
+    return out
+
+
+def _pose(f: _Fields, key: str, default: Pose2 | None = None) -> Pose2:
+    if not f.has(key) and default is not None:
+        f.used.add(key)
+        return default
+    g = f.mapping(key, optional=False)
+    pose = Pose2(g.number("x", 0.0), g.number("y", 0.0), math.radians(g.number("theta_deg", 0.0)))
+    g.finish()
+    return pose
+
+
+def _texture(doc: _Doc, name: str, path: str) -> np.ndarray:
+    candidate = Path(name)
+    if not candidate.is_absolute() and doc.source not in ("<memory>", "<string>"):
+        local = Path(doc.source).parent / candidate
+        if local.is_file():
+            candidate = local
+    if not candidate.is_file():
+        try:
+            candidate = texture_path(name)
+        except FileNotFoundError as exc:
+            raise doc.error(path, str(exc)) from None
+    image = cv2.imread(str(candidate), cv2.IMREAD_GRAYSCALE)
+    if image is None or image.size == 0 or min(image.shape) < 8:
+        raise doc.error(path, f"{candidate} is not a readable image of at least 8x8 pixels")
+    return image
+
+
+# ------------------------------------------------------------------------------- sections
+def _world(doc: _Doc, f: _Fields) -> tuple[list[Wall], list[Box]]:
+    walls: list[Wall] = []
+    boxes: list[Box] = []
+    default_height = f.number("wall_height", 2.5, positive=True)
+    for path, item in f.items("walls"):
+        w = _Fields(doc, item, path)
+        height = w.number("height", default_height, positive=True)
+        glass = w.boolean("glass", False)
+        shade = w.number("shade", 0.62, min=0.0, max=1.0)
+        if w.has("polyline"):
+            raw = w.raw("polyline")
+            if not isinstance(raw, list) or len(raw) < 2:
+                raise doc.error(f"{path}.polyline", f"expected a list of at least 2 points, got {_kind(raw)}")
+            pts = [_vector(doc, p, f"{path}.polyline[{i}]", 2) for i, p in enumerate(raw)]
+            if w.boolean("closed", False):
+                pts.append(pts[0])
+            for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
+                if a == b:
+                    raise doc.error(f"{path}.polyline[{i + 1}]", "repeats the previous point")
+                walls.append(Wall(a, b, height=height, glass=glass, shade=shade))
+        else:
+            a, b = w.vector("start", 2), w.vector("end", 2)
+            if a == b:
+                raise doc.error(f"{path}.end", "equals start")
+            walls.append(Wall(a, b, height=height, glass=glass, shade=shade))
+        w.finish()
+    for path, item in f.items("boxes"):
+        b = _Fields(doc, item, path)
+        size = b.vector("size", 2)
+        if min(size) <= 0:
+            raise doc.error(f"{path}.size", f"must be positive, got {list(size)}")
+        boxes.append(
+            Box(
+                b.vector("center", 2),
+                size,
+                yaw=math.radians(b.number("yaw_deg", 0.0)),
+                height=b.number("height", 0.6, positive=True),
+                shade=b.number("shade", 0.38, min=0.0, max=1.0),
+            )
+        )
+        b.finish()
+    f.finish()
+    return walls, boxes
+
+
+def _posters(doc: _Doc, f: _Fields, key: str) -> list[Poster]:
+    posters: list[Poster] = []
+    names: set[str] = set()
+    for path, item in f.items(key):
+        p = _Fields(doc, item, path)
+        name = p.string("name")
+        if name in names:
+            raise doc.error(f"{path}.name", f"{name!r} is used twice")
+        names.add(name)
+        texture_name = p.string("texture")
+        texture = _texture(doc, texture_name, f"{path}.texture")
+        posters.append(
+            Poster.facing(
+                name,
+                texture,
+                center=p.vector("center", 2),
+                facing=math.radians(p.number("facing_deg")),
+                width=p.number("width", positive=True),
+                bottom=p.number("bottom", 0.3, min=0.0),
+                role=p.string("role", "decor", choices=POSTER_ROLES),
+                texture_name=texture_name,
+            )
+        )
+        p.finish()
+    return posters
+
+
+def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
+    kind = f.string("kind", choices=("differential", "humanoid"))
+    start = _pose(f, "start", Pose2.identity())
+    radius = f.number("radius", 0.2 if kind == "humanoid" else 0.25, positive=True)
+
+    lf = f.mapping("laser")
+    spec = LASER_MODELS[lf.string("model", "urg-04lx", choices=tuple(LASER_MODELS))]
+    laser = LaserConfig(
+        spec=spec,
+        base_T_laser=_pose(lf, "mount", Pose2.identity()),
+        height=lf.number("height", 0.56 if kind == "humanoid" else 0.3, positive=True),
+        range_noise=lf.number("range_noise", 0.01, min=0.0),
+        no_return_prob=lf.number("no_return_prob", 0.002, min=0.0, max=1.0),
+        drop_prob=lf.number("drop_prob", 0.0, min=0.0, max=1.0),
+    )
+    lf.finish()
+
+    camera: CameraConfig | None = None
+    if f.has("camera") and f.data["camera"] is None:
+        f.used.add("camera")
+    else:
+        cf = f.mapping("camera")
+        model = cf.string("model", "nao" if kind == "humanoid" else "wheeled", choices=tuple(CAMERA_MODELS))
+        cam = CAMERA_MODELS[model]()
+        if cf.has("mount"):
+            mf = cf.mapping("mount")
+            m = cam.mount
+            cam = cam.with_mount(
+                CameraMount(
+                    x=mf.number("x", m.x),
+                    y=mf.number("y", m.y),
+                    z=mf.number("z", m.z, positive=True),
+                    yaw=math.radians(mf.number("yaw_deg", math.degrees(m.yaw))),
+                    pitch=0.0,
+                )
+            )
+            mf.finish()
+        camera = CameraConfig(
+            camera=cam,
+            rate_hz=cf.number("rate_hz", 5.0, positive=True),
+            noise_sigma=cf.number("noise_sigma", 2.0, min=0.0),
+            blur_sigma=cf.number("blur_sigma", 0.0, min=0.0),
+            lighting_sigma=cf.number("lighting_sigma", 0.05, min=0.0, max=1.0),
+        )
+        cf.finish()
+
+    mo = f.mapping("motion")
+    if kind == "differential":
+        d = DifferentialDriveParams()
+        drive = DifferentialDriveParams(
+            max_speed=mo.number("max_speed", d.max_speed, positive=True),
+            max_turn_rate=mo.number("max_turn_rate", d.max_turn_rate, positive=True),
+            max_accel=mo.number("max_accel", d.max_accel, positive=True),
+            max_turn_accel=mo.number("max_turn_accel", d.max_turn_accel, positive=True),
+            odom_noise=tuple(mo.vector("odom_noise", 4, list(d.odom_noise))),  # type: ignore[arg-type]
+        )
+        walk = HumanoidWalkParams()
+    else:
+        h = HumanoidWalkParams()
+        sn = mo.vector("step_noise", 3, [h.step_noise[0], h.step_noise[1], math.degrees(h.step_noise[2])])
+        walk = HumanoidWalkParams(
+            step_period=mo.number("step_period", h.step_period, positive=True),
+            max_step_x=mo.number("max_step_x", h.max_step_x, positive=True),
+            max_step_y=mo.number("max_step_y", h.max_step_y, positive=True),
+            max_step_theta=math.radians(mo.number("max_step_theta_deg", math.degrees(h.max_step_theta), positive=True)),
+            drift_deg_per_m=mo.number("drift_deg_per_m", h.drift_deg_per_m),
+            step_noise=(sn[0], sn[1], math.radians(sn[2])),
+        )
+        drive = DifferentialDriveParams()
+    mo.finish()
+    f.finish()
+    return RobotConfig(kind=kind, start=start, radius=radius, laser=laser, camera=camera, drive=drive, walk=walk)
+
+
+def _script(doc: _Doc, f: _Fields) -> list[ScriptCommand]:
+    out: list[ScriptCommand] = []
+    for path, item in f.items("script"):
+        s = _Fields(doc, item, path)
+        kinds = [k for k in SCRIPT_COMMANDS if s.has(k)]
+        if len(kinds) != 1:
+            raise doc.error(path, f"each script line needs exactly one of {', '.join(SCRIPT_COMMANDS)}")
+        kind = kinds[0]
+        if kind == "velocity":
+            out.append(ScriptCommand("velocity", tuple(s.vector("velocity", 2)), s.number("duration", positive=True)))  # type: ignore[arg-type]
+        elif kind == "wait":
+            out.append(ScriptCommand("wait", s.number("wait", positive=True)))
+        else:
+            out.append(ScriptCommand(kind, s.number(kind)))
+        s.finish()
+    return out
+
+
+def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
+    """Build a :class:`Scenario` from YAML text; ``source`` names the file in errors.
+
+    Raises
+    ------
+    ConfigError
+        For any malformed, missing or unknown field, naming file, line and field.
+    """
+    doc = _Doc(text, source)
+    top = _Fields(doc, doc.data, "")
+    name = top.string("name")
+    description = top.string("description", "")
+    seed = top.integer("seed", 0)
+    walls, boxes = _world(doc, top.mapping("world", optional=False))
+    posters = _posters(doc, top, "landmarks")
+    robot = _robot(doc, top.mapping("robot", optional=False))
+    goals = tuple(tuple(_vector(doc, g, p, 2)) for p, g in top.items("goals"))
+    script = _script(doc, top)
+    top.finish()
+    world = World(walls=tuple(walls), boxes=tuple(boxes), posters=tuple(posters))
+    scenario = Scenario(
+        name=name,
+        description=description,
+        seed=seed,
+        world=world,
+        robot=robot,
+        goals=goals,  # type: ignore[arg-type]
+        script=tuple(script),
+        source=source,
+    )
+    _check_start(doc, scenario)
+    return scenario
+
+
+def _check_start(doc: _Doc, scenario: Scenario) -> None:
+    from seeknav.sim.collision import distance_to_segments  # local: keeps the parser light
+
+    segs = scenario.world.obstacle_segments()
+    if segs.size:
+        d = distance_to_segments(scenario.robot.start.translation, segs)
+        if d < scenario.robot.radius:
+            raise doc.error("robot.start", f"the robot ({scenario.robot.radius:g} m radius) overlaps an obstacle there")
+
+
+def scenario_names() -> list[str]:
+    """Names of the shipped scenarios."""
+    folder = resources.files("seeknav").joinpath("scenarios")
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """The file of a shipped scenario by name, or the given path when it is a file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ConfigError("no such scenario file", source=path)
+        return path
+    shipped = Path(str(resources.files("seeknav").joinpath("scenarios", f"{name_or_path}.yaml")))
+    if not shipped.is_file():
+        raise ConfigError(
+            f"unknown scenario {str(name_or_path)!r}; shipped: {', '.join(scenario_names())}", field="scenario"
+        )
+    return shipped
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name (``nao-three-landmarks``) or a scenario file by path."""
+    path = scenario_path(name_or_path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read: {exc.__class__.__name__}", source=path) from None
+    return parse_scenario(text, source=str(path))

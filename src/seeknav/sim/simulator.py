@@ -1,0 +1,258 @@
+"""The simulator: a :class:`~seeknav.robot.Robot` in a :class:`~seeknav.sim.world.World`.
+
+:class:`Simulation` owns the true state. Its :attr:`Simulation.robot` is the only thing a
+mission sees (the :class:`~seeknav.robot.Robot` protocol: commands, laser, camera, odometry,
+clock); :attr:`Simulation.truth` is the explicit ground-truth API for evaluation code.
+
+Time advances only in :meth:`SimRobot.step`. The laser fires at its rate on simulated time
+(10 Hz for the URG-04LX) at the pose of that instant; the camera renders when a frame is asked
+for and its period has passed. All randomness comes from one ``numpy.random.Generator``
+seeded from the scenario (or the caller), so a seed gives the same run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.geometry import Pose2
+from seeknav.robot import CameraFrame, Odometry, RobotKind
+from seeknav.sensors.camera import PinholeCamera
+from seeknav.sensors.laser import LaserScan, LaserSpec
+from seeknav.sim.collision import distance_to_segments
+from seeknav.sim.motion import DifferentialDrive, HumanoidWalk
+from seeknav.sim.raycast import cast_rays
+from seeknav.sim.scenario import Scenario
+from seeknav.sim.world import Poster, World
+
+__all__ = ["Simulation", "SimRobot", "GroundTruth", "TruthSample"]
+
+_PHYSICS_DT = 0.02
+
+
+@dataclass(frozen=True, slots=True)
+class TruthSample:
+    """The true pose at a time, with the odometry the robot reported then."""
+
+    stamp: float
+    map_T_base: Pose2
+    odom_T_base: Pose2
+
+
+class GroundTruth:
+    """What really happened in a simulation: for evaluation code, never for missions."""
+
+    def __init__(self, sim: "Simulation") -> None:
+        self._sim = sim
+
+    @property
+    def world(self) -> World:
+        return self._sim.world
+
+    def pose(self) -> Pose2:
+        """The true ``map_T_base`` now."""
+        return self._sim._pose
+
+    def trajectory(self) -> list[TruthSample]:
+        """One sample per laser tick (and the start), in time order."""
+        return list(self._sim._history)
+
+    def landmarks(self, role: str | None = None) -> tuple[Poster, ...]:
+        """The posters of the world, optionally only those with ``role``."""
+        world = self._sim.world
+        return world.posters if role is None else world.posters_with_role(role)
+
+    def bumps(self) -> int:
+        """How many times the robot's body hit an obstacle."""
+        return self._sim._bumps
+
+
+class SimRobot:
+    """The simulated robot, as a mission sees it (implements :class:`seeknav.robot.Robot`)."""
+
+    def __init__(self, sim: "Simulation") -> None:
+        self._sim = sim
+
+    @property
+    def kind(self) -> RobotKind:
+        return self._sim.scenario.robot.kind  # type: ignore[return-value]
+
+    @property
+    def laser_spec(self) -> LaserSpec:
+        return self._sim.scenario.robot.laser.spec
+
+    @property
+    def base_T_laser(self) -> Pose2:
+        return self._sim.scenario.robot.laser.base_T_laser
+
+    @property
+    def camera(self) -> PinholeCamera | None:
+        cfg = self._sim.scenario.robot.camera
+        return None if cfg is None else cfg.camera
+
+    def now(self) -> float:
+        return self._sim.time
+
+    def command_velocity(self, v: float, w: float) -> None:
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(f"velocity command must be finite, got v={v}, w={w}")
+        self._sim._motion.command_velocity(v, w)
+
+    def command_step(self, step: Pose2) -> None:
+        self._sim._motion.command_step(step)
+
+    def stop(self) -> None:
+        self._sim._motion.stop()
+
+    def is_moving(self) -> bool:
+        return self._sim._motion.is_moving()
+
+    def step(self, dt: float) -> None:
+        self._sim.advance(dt)
+
+    def latest_scan(self) -> LaserScan | None:
+        scan, self._sim._pending_scan = self._sim._pending_scan, None
+        return scan
+
+    def latest_image(self) -> CameraFrame | None:
+        return self._sim._take_image()
+
+    def odometry(self) -> Odometry:
+        sim = self._sim
+        return Odometry(stamp=sim.time, odom_T_base=sim._odom, v=sim._measured[0], w=sim._measured[1])
+
+
+class Simulation:
+    """A scenario brought to life.
+
+    Parameters
+    ----------
+    scenario
+        The world, robot and noise settings.
+    seed
+        Seed of the run's random generator; defaults to the scenario's seed.
+    rng
+        A generator to use instead of ``seed``.
+    """
+
+    def __init__(self, scenario: Scenario, *, seed: int | None = None, rng: np.random.Generator | None = None) -> None:
+        self.scenario = scenario
+        self.world = scenario.world
+        self.rng = rng if rng is not None else np.random.default_rng(scenario.seed if seed is None else seed)
+        cfg = scenario.robot
+        self._motion: DifferentialDrive | HumanoidWalk = (
+            DifferentialDrive(cfg.drive, self.rng) if cfg.kind == "differential" else HumanoidWalk(cfg.walk, self.rng)
+        )
+        self.time = 0.0
+        self._pose = cfg.start
+        self._odom = Pose2.identity()
+        self._measured = (0.0, 0.0)
+        self._bumps = 0
+        self._laser_segments = self.world.laser_segments(cfg.laser.height)
+        self._obstacles = self.world.obstacle_segments()
+        self._next_scan_time = 0.0
+        self._pending_scan: LaserScan | None = None
+        self._last_image_time = -math.inf
+        self._surfaces = self.world.surface_table() if cfg.camera is not None else None
+        self._history: list[TruthSample] = [TruthSample(0.0, self._pose, self._odom)]
+        self.robot = SimRobot(self)
+        self.truth = GroundTruth(self)
+        self._fire_laser()
+
+    # ----------------------------------------------------------------- time
+    def advance(self, dt: float) -> None:
+        """Simulate ``dt`` seconds: motion in small steps, the laser at its rate."""
+        if not (dt >= 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a finite number >= 0, got {dt}")
+        end = self.time + dt
+        while self.time < end - 1e-12:
+            h = min(_PHYSICS_DT, end - self.time, max(self._next_scan_time - self.time, 1e-9))
+            self._move(h)
+            self.time += h
+            if self.time >= self._next_scan_time - 1e-9:
+                self._fire_laser()
+
+    def _move(self, h: float) -> None:
+        true_step, odom_step, measured = self._motion.advance(h)
+        candidate = self._pose @ true_step
+        radius = self.scenario.robot.radius
+        if distance_to_segments(candidate.translation, self._obstacles) < radius and (
+            distance_to_segments(candidate.translation, self._obstacles)
+            < distance_to_segments(self._pose.translation, self._obstacles)
+        ):
+            # the body touches an obstacle: the move is blocked (turning in place still works)
+            candidate = Pose2(self._pose.x, self._pose.y, candidate.theta)
+            self._bumps += 1
+        self._pose = candidate
+        self._odom = self._odom @ odom_step
+        self._measured = measured
+
+    # ----------------------------------------------------------------- laser
+    def laser_ranges(self, map_T_base: Pose2) -> NDArray[np.float64]:
+        """Noise-free ranges of one scan from ``map_T_base`` (``inf`` where nothing is in range)."""
+        cfg = self.scenario.robot.laser
+        spec = cfg.spec
+        map_T_laser = map_T_base @ cfg.base_T_laser
+        ranges, _ = cast_rays(
+            (map_T_laser.x, map_T_laser.y),
+            map_T_laser.theta,
+            angle_min=spec.angle_min,
+            angle_increment=spec.angle_increment,
+            n_rays=spec.n_beams,
+            segments=self._laser_segments,
+        )
+        ranges[ranges >= spec.range_max] = np.inf
+        return ranges
+
+    def _fire_laser(self) -> None:
+        cfg = self.scenario.robot.laser
+        spec = cfg.spec
+        stamp = self._next_scan_time
+        self._next_scan_time += spec.scan_time
+        if stamp > 0:
+            self._history.append(TruthSample(stamp, self._pose, self._odom))
+        ranges = self.laser_ranges(self._pose)
+        n = ranges.size
+        hit = np.isfinite(ranges)
+        if cfg.range_noise > 0:
+            ranges[hit] += self.rng.normal(0.0, cfg.range_noise, int(hit.sum()))
+        if cfg.no_return_prob > 0:
+            ranges[self.rng.random(n) < cfg.no_return_prob] = np.inf
+        ranges[ranges >= spec.range_max] = np.inf
+        if cfg.drop_prob > 0 and self.rng.random() < cfg.drop_prob:
+            return  # the whole scan is lost on the way (a dropped message)
+        self._pending_scan = spec.scan(ranges, stamp=stamp)
+
+    # ----------------------------------------------------------------- camera
+    def render(self, map_T_base: Pose2, *, rng: np.random.Generator | None = None) -> NDArray[np.uint8]:
+        """The camera image from ``map_T_base`` with this scenario's image errors."""
+        from seeknav.sim.render import render_view
+
+        cfg = self.scenario.robot.camera
+        if cfg is None or self._surfaces is None:
+            raise ValueError(f"scenario {self.scenario.name!r} has no camera")
+        gen = rng if rng is not None else self.rng
+        gain = 1.0 + (gen.normal(0.0, cfg.lighting_sigma) if cfg.lighting_sigma > 0 else 0.0)
+        offset = gen.normal(0.0, cfg.lighting_sigma / 2) if cfg.lighting_sigma > 0 else 0.0
+        return render_view(
+            self._surfaces,
+            cfg.camera,
+            map_T_base,
+            light_gain=max(gain, 0.05),
+            light_offset=offset,
+            noise_sigma=cfg.noise_sigma,
+            blur_sigma=cfg.blur_sigma,
+            rng=gen,
+        )
+
+    def _take_image(self) -> CameraFrame | None:
+        cfg = self.scenario.robot.camera
+        if cfg is None:
+            return None
+        if self.time - self._last_image_time < 1.0 / cfg.rate_hz - 1e-9:
+            return None
+        self._last_image_time = self.time
+        return CameraFrame(stamp=self.time, image=self.render(self._pose), camera=cfg.camera)
