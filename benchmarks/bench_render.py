@@ -159,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--reference-frames", type=int, default=2, help="frames of the slow reference")
     parser.add_argument("--out", type=Path, default=RESULTS, help=f"JSON result file (default {RESULTS})")
     args = parser.parse_args(argv)
+    if min(args.poses, args.repeats, args.reference_frames) < 1:
+        parser.error("--poses, --repeats and --reference-frames must be at least 1")
     cv2.setNumThreads(1)
 
     rng = np.random.default_rng(args.seed)
@@ -178,11 +180,13 @@ def main(argv: list[str] | None = None) -> int:
         poses,
         args.repeats,
     )
-    reference_poses = poses[: args.reference_frames]
-    reference = frame_times(lambda pose: render_view_reference(table, camera, pose), reference_poses, 1)
-    # the two renderers must show the same thing for the ratio to mean anything
-    first = reference_poses[0]
-    differ = np.abs(render_view(table, camera, first).astype(int) - render_view_reference(table, camera, first)) > 2
+    reference, differing = [], []
+    for pose in poses[: args.reference_frames]:
+        start = time.perf_counter()
+        slow = render_view_reference(table, camera, pose)
+        reference.append(time.perf_counter() - start)
+        # the two renderers must show the same thing for the ratio to mean anything
+        differing.append(float(np.mean(np.abs(render_view(table, camera, pose).astype(int) - slow) > 2)))
 
     fps = {
         name: 1.0 / statistics.median(t)
@@ -204,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         "reference_fps_median": fps["reference"],
         "reference_frames": len(reference),
         "speedup_numba_over_reference": fps["numba"] / fps["reference"],
-        "reference_pixels_differing_over_2_levels": float(differ.mean()),
+        "reference_pixels_differing_over_2_levels_max": max(differing),
         "target_fps": 100.0,
         "machine": machine(),
     }

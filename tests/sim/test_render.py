@@ -26,16 +26,8 @@ SMALL = PinholeCamera.from_fov(64, 48, hfov_deg=60.0, mount=CameraMount(z=0.5))
 
 
 def _poster_ahead(texture: np.ndarray, *, x: float, width: float, bottom: float, y: float = 0.0) -> Poster:
-    """A poster across the line ``x = const`` whose texture faces -x (towards the origin)."""
-    rows, cols = texture.shape
-    return Poster(
-        name="poster",
-        start=(x, y + width / 2),  # a viewer at the origin sees start (+y) on the left
-        end=(x, y - width / 2),
-        bottom=bottom,
-        top=bottom + width * rows / cols,
-        texture=texture,
-    )
+    """A poster centred at ``(x, y)`` whose texture faces -x (towards a robot at the origin)."""
+    return Poster.facing("poster", texture, center=(x, y), facing=math.pi, width=width, bottom=bottom)
 
 
 def _random_texture(shape: tuple[int, int], seed: int = 0) -> np.ndarray:
@@ -292,10 +284,12 @@ def test_fast_renderer_agrees_with_the_per_pixel_reference():
     )
     table = world.surface_table()
     camera = PinholeCamera.from_fov(64, 48, hfov_deg=60.9, vfov_deg=47.6, mount=CAMERA.mount)
-    poses = (Pose2(0.0, 0.0, 0.0), Pose2(1.0, 0.5, -0.3), Pose2(0.5, -2.0, 0.9), Pose2(5.5, 0.0, math.pi))
-    for pose in poses:
-        fast = render_view(table, camera, pose, light_gain=0.9, light_offset=0.05)
-        slow = render_view_reference(table, camera, pose, light_gain=0.9, light_offset=0.05)
+    turned = camera.with_mount(CameraMount(x=0.1, y=0.05, z=0.7, yaw=0.3))  # off-centre, looking left
+    views = [(camera, Pose2(0.0, 0.0, 0.0)), (camera, Pose2(1.0, 0.5, -0.3)), (camera, Pose2(0.5, -2.0, 0.9))]
+    views += [(camera, Pose2(5.5, 0.0, math.pi)), (turned, Pose2(0.5, -0.5, -0.2))]
+    for view_camera, pose in views:
+        fast = render_view(table, view_camera, pose, light_gain=0.9, light_offset=0.05)
+        slow = render_view_reference(table, view_camera, pose, light_gain=0.9, light_offset=0.05)
         differ = np.abs(fast.astype(int) - slow) > 2
         assert differ.mean() < 0.01, pose
-        assert len(np.unique(render_depth(table, camera, pose).surface)) >= 2
+        assert len(np.unique(render_depth(table, view_camera, pose).surface)) >= 2

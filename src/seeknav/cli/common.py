@@ -9,7 +9,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["add_seed", "add_out", "add_json", "progress", "print_json", "ensure_out_dir"]
+__all__ = ["describe", "add_seed", "add_out", "add_json", "progress", "print_json", "ensure_out_dir"]
+
+
+def describe(doc: str | None) -> str:
+    """A module docstring as ``--help`` text (reST literals shown plain)."""
+    return (doc or "").replace("``", "")
 
 
 def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:

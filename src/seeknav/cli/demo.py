@@ -11,11 +11,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seeknav.cli.common import add_json, add_out, add_seed, print_json
+from seeknav.cli.common import describe, add_json, add_out, add_seed, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="run the one-minute demo in the simulator", description=__doc__,
+    p = sub.add_parser("demo", help="run the one-minute demo in the simulator", description=describe(__doc__),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="nao-three-landmarks", metavar="NAME|PATH",
                    help="scenario to run (default: nao-three-landmarks)")

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from seeknav.cli.common import add_json, print_json
+from seeknav.cli.common import describe, add_json, print_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scenarios", help="list the shipped scenarios", description=__doc__)
+    p = sub.add_parser("scenarios", help="list the shipped scenarios", description=describe(__doc__))
     add_json(p)
     p.set_defaults(run=run)
 

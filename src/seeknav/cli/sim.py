@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_out, add_seed, ensure_out_dir, print_json, progress
+from seeknav.cli.common import describe, add_json, add_out, add_seed, ensure_out_dir, print_json, progress
 
 TOPICS = {
     "scan": "/scan",
@@ -29,7 +29,7 @@ TOPICS = {
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("sim", help="drive a scenario's script in the simulator and record it", description=__doc__,
+    p = sub.add_parser("sim", help="drive a scenario's script in the simulator and record it", description=describe(__doc__),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="nao-three-landmarks", metavar="NAME|PATH",
                    help="a shipped scenario name (see 'seeknav scenarios') or a scenario YAML file "

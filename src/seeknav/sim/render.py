@@ -232,7 +232,7 @@ def render_view_reference(
 
     Each pixel's ray (:meth:`PinholeCamera.rays`, rotated into the map frame) is intersected
     with every surface rectangle in 3D, independently of the column decomposition of the fast
-    renderer. Only for tests and benchmarks: about 10 s for a 640x480 image of 200 surfaces.
+    renderer. Only for tests and benchmarks: several seconds for a 640x480 image of 200 surfaces.
 
     Parameters and result are those of :func:`render_view`.
     """

@@ -238,11 +238,13 @@ class _Fields:
 
 
 def _kind(value: Any) -> str:
+    """A short description of a wrong value for an error message."""
     if value is None:
         return "nothing"
-    if isinstance(value, (dict, list)):
-        return "a mapping" if isinstance(value, dict) else "a list"
-    return repr(value)
+    if isinstance(value, dict):
+        return "a mapping"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _vector(doc: _Doc, value: Any, path: str, n: int) -> tuple[float, ...]:
