@@ -14,100 +14,24 @@ Usage::
 
 from __future__ import annotations
 
-import os
-
-for _var in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_var] = "1"
+import common  # noqa: F401  (sets one thread for numba, OpenMP and BLAS before they load)
 
 import argparse  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from seeknav.assets import texture_path  # noqa: E402
+from common import RESULTS_DIR, benchmark_poses, benchmark_world, machine, write_result  # noqa: E402
 from seeknav.geometry import Pose2  # noqa: E402
 from seeknav.sensors.camera import nao_head_camera  # noqa: E402
 from seeknav.sim.render import render_view, render_view_reference  # noqa: E402
-from seeknav.sim.world import Box, Poster, Wall, World  # noqa: E402
 
-RESULTS = Path(__file__).resolve().parent / "results" / "render.json"
-ROOM = (14.0, 10.0)  # metres, x by y, one corner at the origin
-CLEAR_Y = 3.0  # metres: no clutter between the posters' wall and y = CLEAR_Y
-POSTER_TEXTURES = ("box.png", "graf.png", "boat.png")
+RESULTS = RESULTS_DIR / "render.json"
 EFFECTS = {"light_gain": 0.9, "light_offset": 0.05, "blur_sigma": 0.8, "noise_sigma": 2.0}
-
-
-def benchmark_world(rng: np.random.Generator) -> World:
-    """A room with 30 interior walls, 40 boxes and 3 posters on its walls: 200 surfaces."""
-    lx, ly = ROOM
-    corners = [(0.0, 0.0), (lx, 0.0), (lx, ly), (0.0, ly)]
-    walls = [Wall(corners[i], corners[(i + 1) % 4]) for i in range(4)]
-    # the clutter keeps a 3 m strip along the posters' wall (y = 0) free
-    for _ in range(30):
-        centre = rng.uniform((1.5, CLEAR_Y + 1.0), (lx - 1.5, ly - 1.0))
-        half = 0.5 * rng.uniform(0.8, 2.5) * np.array([math.cos(a := rng.uniform(0, math.pi)), math.sin(a)])
-        walls.append(Wall(tuple(centre - half), tuple(centre + half), height=rng.uniform(1.0, 2.5)))
-    boxes = [
-        Box(
-            center=tuple(rng.uniform((1.0, CLEAR_Y + 0.5), (lx - 1.0, ly - 0.5))),
-            size=tuple(rng.uniform(0.2, 0.8, size=2)),
-            yaw=rng.uniform(0, math.pi),
-            height=rng.uniform(0.3, 1.0),
-        )
-        for _ in range(40)
-    ]
-    posters = []
-    for i, name in enumerate(POSTER_TEXTURES):
-        texture = cv2.imread(str(texture_path(name)), cv2.IMREAD_GRAYSCALE)
-        width = 1.2
-        height = width * texture.shape[0] / texture.shape[1]
-        y = 0.05 + 0.02 * i  # just in front of the wall at y = 0, facing +y (into the room)
-        x0 = 3.0 + 4.0 * i
-        posters.append(
-            Poster(
-                name=f"poster{i}",
-                start=(x0 + width, y),  # normal (dy, -dx) points to +y
-                end=(x0, y),
-                bottom=0.4,
-                top=0.4 + height,
-                texture=texture,
-                texture_name=name,
-            )
-        )
-    return World(walls=tuple(walls), boxes=tuple(boxes), posters=tuple(posters))
-
-
-def benchmark_poses(rng: np.random.Generator, segments: np.ndarray, count: int) -> list[Pose2]:
-    """``count`` poses at least 0.5 m from every surface: even ones look at the posters from the
-    clear strip, odd ones stand anywhere in the room and look anywhere."""
-    lx, ly = ROOM
-    poses: list[Pose2] = []
-    while len(poses) < count:
-        if len(poses) % 2 == 0:
-            x, y = rng.uniform((1.5, 1.5), (lx - 1.5, CLEAR_Y))
-            heading = -math.pi / 2 + rng.uniform(-0.5, 0.5)
-        else:
-            x, y = rng.uniform((0.5, 0.5), (lx - 0.5, ly - 0.5))
-            heading = rng.uniform(-math.pi, math.pi)
-        if _distance_to_segments(np.array([x, y]), segments) > 0.5:
-            poses.append(Pose2(x, y, heading))
-    return poses
-
-
-def _distance_to_segments(point: np.ndarray, segments: np.ndarray) -> float:
-    """Distance (m) from a ``(2,)`` point to the nearest of ``(M, 4)`` segments."""
-    p0, edge = segments[:, :2], segments[:, 2:] - segments[:, :2]
-    s = np.clip(np.einsum("ij,ij->i", point - p0, edge) / np.einsum("ij,ij->i", edge, edge), 0.0, 1.0)
-    return float(np.min(np.linalg.norm(p0 + s[:, None] * edge - point, axis=1)))
 
 
 def frame_times(render, poses: list[Pose2], repeats: int) -> list[float]:
@@ -119,36 +43,6 @@ def frame_times(render, poses: list[Pose2], repeats: int) -> list[float]:
             render(pose)
             times.append(time.perf_counter() - start)
     return times
-
-
-def machine() -> dict:
-    cpu = platform.processor()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
-    except OSError:
-        pass
-    return {
-        "platform": platform.platform(),
-        "cpu": cpu,
-        "cpu_count": os.cpu_count(),
-        "threads_used": 1,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "numba": numba.__version__,
-        "opencv": cv2.__version__,
-    }
-
-
-def write_json(path: Path, payload: dict) -> None:
-    """Write atomically: a temporary file in the same folder, then a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(
-        "w", dir=path.parent, prefix=path.name, suffix=".tmp", delete=False, encoding="utf-8"
-    ) as f:
-        json.dump(payload, f, indent=2)
-        f.write("\n")
-    os.replace(f.name, path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -212,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         "target_fps": 100.0,
         "machine": machine(),
     }
-    write_json(args.out, result)
+    write_result(args.out, result)
 
     print(
         "| renderer | image | surfaces | frames/s (median) | with blur+noise "
