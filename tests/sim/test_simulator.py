@@ -19,7 +19,7 @@ world:
 robot:
   kind: %s
   start: {x: 0, y: 0, theta_deg: 0}
-  laser: {range_noise: 0.0, no_return_prob: 0.0}
+  laser: {range_noise: 0.0, dropout_prob: 0.0}
   camera: null
 """
 
@@ -115,7 +115,7 @@ def test_body_stops_at_walls():
 
 
 def test_dropped_scans_come_back_as_none():
-    text = (CORRIDOR % "differential").replace("no_return_prob: 0.0}", "no_return_prob: 0.0, drop_prob: 0.5}")
+    text = (CORRIDOR % "differential").replace("dropout_prob: 0.0}", "dropout_prob: 0.0, drop_prob: 0.5}")
     sim = Simulation(parse_scenario(text), seed=2)
     got = 0
     for _ in range(200):

@@ -37,7 +37,7 @@ robot:
   kind: differential
   start: {x: 0.8, y: 2.6, theta_deg: 0}
   radius: 0.22
-  laser: {model: urg-04lx, height: 0.3, range_noise: 0.01, no_return_prob: 0.002}
+  laser: {model: urg-04lx, height: 0.3, range_noise: 0.01, dropout_prob: 0.002}
   camera: {model: wheeled, rate_hz: 5, noise_sigma: 2.0, lighting_sigma: 0.05}
   motion: {max_speed: 0.4, max_turn_rate: 1.2}
 

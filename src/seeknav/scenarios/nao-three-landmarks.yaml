@@ -25,7 +25,7 @@ robot:
   kind: humanoid
   start: {x: 0.9, y: 2.0, theta_deg: 90}
   radius: 0.18
-  laser: {model: urg-04lx, height: 0.56, range_noise: 0.01, no_return_prob: 0.002}
+  laser: {model: urg-04lx, height: 0.56, range_noise: 0.01, dropout_prob: 0.002}
   camera: {model: nao, rate_hz: 5, noise_sigma: 2.0, lighting_sigma: 0.05}
   motion: {step_period: 0.4, max_step_x: 0.06, drift_deg_per_m: 3.0}
 

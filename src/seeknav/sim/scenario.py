@@ -55,7 +55,7 @@ class LaserConfig:
     base_T_laser: Pose2 = field(default_factory=Pose2.identity)
     height: float = 0.3
     range_noise: float = 0.01
-    no_return_prob: float = 0.002
+    dropout_prob: float = 0.002
     drop_prob: float = 0.0
 
 
@@ -372,7 +372,7 @@ def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
         base_T_laser=_pose(lf, "mount", Pose2.identity()),
         height=lf.number("height", 0.56 if kind == "humanoid" else 0.3, positive=True),
         range_noise=lf.number("range_noise", 0.01, min=0.0),
-        no_return_prob=lf.number("no_return_prob", 0.002, min=0.0, max=1.0),
+        dropout_prob=lf.number("dropout_prob", 0.002, min=0.0, max=1.0),
         drop_prob=lf.number("drop_prob", 0.0, min=0.0, max=1.0),
     )
     lf.finish()

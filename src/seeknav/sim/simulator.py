@@ -219,8 +219,9 @@ class Simulation:
         hit = np.isfinite(ranges)
         if cfg.range_noise > 0:
             ranges[hit] += self.rng.normal(0.0, cfg.range_noise, int(hit.sum()))
-        if cfg.no_return_prob > 0:
-            ranges[self.rng.random(n) < cfg.no_return_prob] = np.inf
+        if cfg.dropout_prob > 0:
+            # no usable echo (a dark or shiny surface): the URG reports an error code, read as 0
+            ranges[self.rng.random(n) < cfg.dropout_prob] = 0.0
         ranges[ranges >= spec.range_max] = np.inf
         if cfg.drop_prob > 0 and self.rng.random() < cfg.drop_prob:
             return  # the whole scan is lost on the way (a dropped message)
