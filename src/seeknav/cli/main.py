@@ -17,6 +17,7 @@ COMMANDS = {
     "sim": "seeknav.cli.sim",
     "demo": "seeknav.cli.demo",
     "scenarios": "seeknav.cli.scenarios",
+    "eval-slam": "seeknav.cli.eval_slam",
 }
 
 

@@ -1,0 +1,56 @@
+"""seeknav eval-slam: the accuracy of an estimated trajectory against a reference.
+
+Both files are TUM trajectories (t x y z qx qy qz qw); poses are matched by time stamp.
+Reports the relative error of Kümmerle et al. 2009 over consecutive pose pairs (local) and
+random pairs (global), translation in metres and rotation in degrees (mean and standard
+deviation), and the absolute trajectory error after SE(2) alignment.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from seeknav.cli.common import add_json, add_seed, describe, print_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("eval-slam", help="relative and absolute error of a trajectory against a reference",
+                       description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("estimate", type=Path, metavar="EST.tum")
+    p.add_argument("reference", type=Path, metavar="REF.tum")
+    p.add_argument("--pairs", type=int, default=1000, help="random pose pairs for the global error (default 1000)")
+    p.add_argument("--max-dt", type=float, default=0.01, metavar="S",
+                   help="largest stamp difference of matched poses, seconds (default 0.01)")
+    add_seed(p, default=0)
+    add_json(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from seeknav.errors import BadInput
+    from seeknav.io.tum import read_tum
+    from seeknav.slam.metrics import evaluate_trajectory
+
+    if args.pairs < 1:
+        raise BadInput(f"must be >= 1, got {args.pairs}", field="--pairs")
+    est_t, est = read_tum(args.estimate)
+    ref_t, ref = read_tum(args.reference)
+    try:
+        errors = evaluate_trajectory(est_t, est, ref_t, ref, global_pairs=args.pairs, max_dt=args.max_dt,
+                                     rng=np.random.default_rng(args.seed))
+    except BadInput as exc:
+        raise BadInput(exc.message, source=f"{args.estimate} vs {args.reference}", field=exc.field) from None
+    result = errors.as_dict()
+    if args.json:
+        print_json(result)
+        return 0
+    lt, lr = errors.local_translation_m, errors.local_rotation_deg
+    gt, gr = errors.global_translation_m, errors.global_rotation_deg
+    print(f"matched poses: {errors.matched_poses}")
+    print(f"local  (consecutive pairs): {lt.mean:.4f} +- {lt.std:.4f} m, {lr.mean:.3f} +- {lr.std:.3f} deg")
+    print(f"global (random pairs):      {gt.mean:.4f} +- {gt.std:.4f} m, {gr.mean:.3f} +- {gr.std:.3f} deg")
+    print(f"ATE after alignment:        {errors.ate_rmse_m:.4f} m RMSE, {errors.ate_m.median:.4f} m median")
+    return 0

@@ -1,0 +1,190 @@
+"""Trajectory accuracy: the relative error of Kümmerle et al. and the absolute trajectory error.
+
+- **Relative error** (R. Kümmerle et al., "On measuring the accuracy of SLAM algorithms",
+  Autonomous Robots 27(4), 2009): for pose pairs ``(i, j)``,
+  ``eps_ij = (ref_i^-1 ref_j)^-1 (x_i^-1 x_j)``, the error of the estimated relative motion
+  in SE(2); its translation norm and its rotation angle are averaged over the pairs.
+  Consecutive pairs measure local accuracy, random pairs global consistency. It needs no
+  alignment of the two trajectories.
+- **Absolute trajectory error** (Sturm et al., IROS 2012): the estimate is aligned to the
+  reference by the SE(2) transform that minimizes the squared position errors (Umeyama 1991
+  without scale), then the position errors are summarized.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from seeknav.errors import BadInput
+from seeknav.geometry import Pose2, wrap_angle
+
+__all__ = ["ErrorStats", "TrajectoryErrors", "relative_errors", "absolute_trajectory_error", "associate",
+           "align_se2", "evaluate_trajectory"]
+
+
+@dataclass(frozen=True, slots=True)
+class ErrorStats:
+    """Mean, standard deviation, median and maximum of one error over pairs or poses."""
+
+    mean: float
+    std: float
+    median: float
+    max: float
+    count: int
+
+    @classmethod
+    def of(cls, values: ArrayLike) -> "ErrorStats":
+        v = np.asarray(values, dtype=float)
+        if v.size == 0:
+            return cls(math.nan, math.nan, math.nan, math.nan, 0)
+        return cls(float(v.mean()), float(v.std()), float(np.median(v)), float(v.max()), int(v.size))
+
+
+@dataclass(frozen=True, slots=True)
+class TrajectoryErrors:
+    """Everything ``seeknav eval-slam`` reports."""
+
+    matched_poses: int
+    local_translation_m: ErrorStats
+    local_rotation_deg: ErrorStats
+    global_translation_m: ErrorStats
+    global_rotation_deg: ErrorStats
+    ate_m: ErrorStats
+    ate_rmse_m: float
+    alignment: tuple[float, float, float]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _as_arrays(poses: Sequence[Pose2]) -> NDArray[np.float64]:
+    return np.array([[p.x, p.y, p.theta] for p in poses], dtype=float).reshape(-1, 3)
+
+
+def _relative(a: NDArray[np.float64], i: NDArray[np.int64], j: NDArray[np.int64]) -> NDArray[np.float64]:
+    """``a_i^-1 a_j`` for rows of ``[x, y, theta]``, vectorized."""
+    dx = a[j, 0] - a[i, 0]
+    dy = a[j, 1] - a[i, 1]
+    c, s = np.cos(a[i, 2]), np.sin(a[i, 2])
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy, wrap_angle(a[j, 2] - a[i, 2])))
+
+
+def relative_errors(
+    estimate: Sequence[Pose2], reference: Sequence[Pose2], pairs: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Translation (m) and rotation (rad, absolute) errors of the relative motions over ``(K, 2)`` pairs."""
+    est, ref = _as_arrays(estimate), _as_arrays(reference)
+    if est.shape != ref.shape:
+        raise ValueError(f"estimate has {len(est)} poses, reference {len(ref)}")
+    p = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if p.size == 0:
+        return np.zeros(0), np.zeros(0)
+    d_est = _relative(est, p[:, 0], p[:, 1])
+    d_ref = _relative(ref, p[:, 0], p[:, 1])
+    # eps = d_ref^-1 d_est
+    dx, dy = d_est[:, 0] - d_ref[:, 0], d_est[:, 1] - d_ref[:, 1]
+    c, s = np.cos(d_ref[:, 2]), np.sin(d_ref[:, 2])
+    ex, ey = c * dx + s * dy, -s * dx + c * dy
+    return np.hypot(ex, ey), np.abs(wrap_angle(d_est[:, 2] - d_ref[:, 2]))
+
+
+def align_se2(estimate: ArrayLike, reference: ArrayLike) -> Pose2:
+    """The ``ref_T_est`` that best maps ``(N, 2)`` estimated positions onto the reference ones
+    (least squares; Umeyama 1991 without scale)."""
+    a = np.asarray(estimate, dtype=float).reshape(-1, 2)
+    b = np.asarray(reference, dtype=float).reshape(-1, 2)
+    if len(a) < 2:
+        return Pose2(*(b.mean(axis=0) - a.mean(axis=0)), 0.0) if len(a) else Pose2()
+    ma, mb = a.mean(axis=0), b.mean(axis=0)
+    h = (a - ma).T @ (b - mb)
+    theta = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(theta), math.sin(theta)
+    t = mb - np.array([[c, -s], [s, c]]) @ ma
+    return Pose2(t[0], t[1], theta)
+
+
+def absolute_trajectory_error(
+    estimate: Sequence[Pose2], reference: Sequence[Pose2]
+) -> tuple[NDArray[np.float64], Pose2]:
+    """Per-pose position errors (m) after SE(2) alignment, and the alignment ``ref_T_est``."""
+    est, ref = _as_arrays(estimate)[:, :2], _as_arrays(reference)[:, :2]
+    ref_T_est = align_se2(est, ref)
+    return np.linalg.norm(ref_T_est.transform_points(est) - ref, axis=1), ref_T_est
+
+
+def associate(
+    est_stamps: ArrayLike, ref_stamps: ArrayLike, *, max_dt: float = 0.01
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Indices ``(i_est, i_ref)`` of poses whose stamps agree within ``max_dt`` seconds.
+
+    Each estimated stamp takes the nearest reference stamp; a reference pose is used once.
+    Stamps need not be sorted.
+    """
+    te = np.asarray(est_stamps, dtype=float)
+    tr = np.asarray(ref_stamps, dtype=float)
+    if te.size == 0 or tr.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    order = np.argsort(tr, kind="stable")
+    trs = tr[order]
+    k = np.clip(np.searchsorted(trs, te), 1, len(trs) - 1) if len(trs) > 1 else np.zeros(len(te), np.int64)
+    left = np.maximum(k - 1, 0)
+    pick = np.where(np.abs(trs[left] - te) <= np.abs(trs[k] - te), left, k)
+    ok = np.abs(trs[pick] - te) <= max_dt
+    i_est = np.nonzero(ok)[0]
+    i_ref = order[pick[ok]]
+    _, first = np.unique(i_ref, return_index=True)
+    keep = np.sort(first)
+    return i_est[keep], i_ref[keep]
+
+
+def evaluate_trajectory(
+    est_stamps: ArrayLike,
+    estimate: Sequence[Pose2],
+    ref_stamps: ArrayLike,
+    reference: Sequence[Pose2],
+    *,
+    global_pairs: int = 1000,
+    max_dt: float = 0.01,
+    rng: np.random.Generator,
+) -> TrajectoryErrors:
+    """Relative errors (local and global) and the ATE of an estimate against a reference.
+
+    Poses are matched by stamp (``max_dt`` seconds). Local pairs are consecutive matched
+    poses; ``global_pairs`` random pairs ``i < j`` are drawn with ``rng``.
+
+    Raises
+    ------
+    BadInput
+        When fewer than two poses match.
+    """
+    i_est, i_ref = associate(est_stamps, ref_stamps, max_dt=max_dt)
+    if len(i_est) < 2:
+        raise BadInput(
+            f"only {len(i_est)} poses have matching stamps (within {max_dt} s); nothing to compare",
+            field="stamps",
+        )
+    est = [estimate[i] for i in i_est]
+    ref = [reference[i] for i in i_ref]
+    n = len(est)
+    local = np.column_stack((np.arange(n - 1), np.arange(1, n)))
+    a = rng.integers(0, n, size=(global_pairs, 2))
+    a = a[a[:, 0] != a[:, 1]]
+    glob = np.sort(a, axis=1)
+    lt, lr = relative_errors(est, ref, local)
+    gt, gr = relative_errors(est, ref, glob)
+    ate, align = absolute_trajectory_error(est, ref)
+    return TrajectoryErrors(
+        matched_poses=n,
+        local_translation_m=ErrorStats.of(lt),
+        local_rotation_deg=ErrorStats.of(np.degrees(lr)),
+        global_translation_m=ErrorStats.of(gt),
+        global_rotation_deg=ErrorStats.of(np.degrees(gr)),
+        ate_m=ErrorStats.of(ate),
+        ate_rmse_m=float(np.sqrt(np.mean(ate**2))),
+        alignment=(align.x, align.y, align.theta),
+    )

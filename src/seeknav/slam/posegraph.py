@@ -1,0 +1,192 @@
+"""Pose graphs of the plane and their optimization with GTSAM.
+
+A :class:`PoseGraph` holds nodes (``map_T_node`` poses, the initial guess) and edges, each a
+measured ``i_T_j`` with its 3x3 information matrix over ``(x, y, theta)``, the convention of
+g2o's ``EDGE_SE2``. :func:`optimize` builds GTSAM ``BetweenFactorPose2`` factors, optionally
+with a robust kernel (Huber, Cauchy, dynamic covariance scaling, Geman-McClure) so that a
+false loop closure cannot bend the map, anchors the first node, and runs Levenberg-Marquardt
+(Dellaert & Kaess, "Factor graphs for robot perception", 2017).
+
+GTSAM is an optional dependency (``pip install seeknav[slam]``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.errors import SeeknavError
+from seeknav.geometry import Pose2, wrap_angle
+
+__all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "chi2", "edge_errors", "RobustKernel"]
+
+RobustKernel = Literal["none", "huber", "cauchy", "dcs", "geman-mcclure"]
+
+
+@dataclass(frozen=True, slots=True)
+class Edge:
+    """A relative pose measurement ``i_T_j`` with its information matrix (3x3, x y theta)."""
+
+    i: int
+    j: int
+    measurement: Pose2
+    information: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        info = np.asarray(self.information, dtype=float)
+        if info.shape != (3, 3) or not np.all(np.isfinite(info)):
+            raise ValueError(f"edge {self.i}->{self.j}: information must be a finite 3x3 matrix")
+        object.__setattr__(self, "information", info)
+
+
+@dataclass(slots=True)
+class PoseGraph:
+    """Nodes (initial ``map_T_node`` guesses, by id) and relative-pose edges."""
+
+    nodes: dict[int, Pose2] = field(default_factory=dict)
+    edges: list[Edge] = field(default_factory=list)
+
+    def add_node(self, node_id: int, pose: Pose2) -> None:
+        self.nodes[int(node_id)] = pose
+
+    def add_edge(self, i: int, j: int, measurement: Pose2, information: NDArray[np.float64]) -> None:
+        self.edges.append(Edge(int(i), int(j), measurement, information))
+
+    def odometry_edges(self) -> list[Edge]:
+        """The edges between consecutive ids (the chain an initial guess is composed from)."""
+        return [e for e in self.edges if e.j == e.i + 1]
+
+    def loop_edges(self) -> list[Edge]:
+        return [e for e in self.edges if e.j != e.i + 1]
+
+    def initialize_from_chain(self) -> None:
+        """Give nodes without a guess one composed from the consecutive edges (from node 0)."""
+        ids = sorted({e.i for e in self.edges} | {e.j for e in self.edges} | set(self.nodes))
+        if not ids:
+            return
+        chain = {e.i: e for e in self.odometry_edges()}
+        first = ids[0]
+        self.nodes.setdefault(first, Pose2())
+        for k in ids[1:]:
+            if k not in self.nodes:
+                prev = chain.get(k - 1)
+                if prev is None or (k - 1) not in self.nodes:
+                    raise SeeknavError(f"node {k} has no guess and no edge from node {k - 1}")
+                self.nodes[k] = self.nodes[k - 1] @ prev.measurement
+
+
+def edge_errors(graph: PoseGraph, poses: dict[int, Pose2]) -> NDArray[np.float64]:
+    """``(E, 3)`` residuals ``log(measurement^-1 * (x_i^-1 x_j))`` of every edge (x, y, theta)."""
+    out = np.zeros((len(graph.edges), 3))
+    for k, e in enumerate(graph.edges):
+        r = e.measurement.between(poses[e.i].between(poses[e.j]))
+        out[k] = (r.x, r.y, wrap_angle(r.theta))
+    return out
+
+
+def chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> float:
+    """The sum over edges of ``e^T Omega e``: the objective a pose-graph optimizer minimizes
+    (without robust kernels), comparable across optimizers."""
+    poses = graph.nodes if poses is None else poses
+    e = edge_errors(graph, poses)
+    info = np.stack([edge.information for edge in graph.edges]) if graph.edges else np.zeros((0, 3, 3))
+    return float(np.einsum("ki,kij,kj->", e, info, e))
+
+
+@dataclass(frozen=True, slots=True)
+class OptimizationResult:
+    """The optimized poses and how the optimization went."""
+
+    poses: dict[int, Pose2]
+    initial_chi2: float
+    final_chi2: float
+    iterations: int
+    seconds: float
+    robust: str
+
+
+def _kernel(name: str, width: float):  # -> gtsam mEstimator
+    import gtsam
+
+    m = gtsam.noiseModel.mEstimator
+    if name == "huber":
+        return m.Huber.Create(width)
+    if name == "cauchy":
+        return m.Cauchy.Create(width)
+    if name == "dcs":
+        return m.DCS.Create(width)
+    if name == "geman-mcclure":
+        return m.GemanMcClure.Create(width)
+    raise ValueError(f"unknown robust kernel {name!r} (none, huber, cauchy, dcs, geman-mcclure)")
+
+
+def optimize(
+    graph: PoseGraph,
+    *,
+    robust: RobustKernel = "none",
+    kernel_width: float = 1.0,
+    max_iterations: int = 100,
+    relative_tolerance: float = 1e-6,
+    robust_odometry: bool = False,
+) -> OptimizationResult:
+    """Optimize a pose graph with GTSAM's Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    graph
+        Nodes with initial guesses for every id that an edge names (see
+        :meth:`PoseGraph.initialize_from_chain`).
+    robust
+        Robust kernel on the loop-closure edges (``none`` keeps least squares).
+    kernel_width
+        The kernel's width on the whitened (Mahalanobis) residual.
+    max_iterations, relative_tolerance
+        Levenberg-Marquardt stopping rules.
+    robust_odometry
+        Also put the kernel on consecutive (odometry) edges.
+    """
+    try:
+        import gtsam
+    except ImportError:  # pragma: no cover - exercised only without the extra
+        raise SeeknavError("pose-graph optimization needs GTSAM: pip install 'seeknav[slam]'") from None
+    missing = {e.i for e in graph.edges} | {e.j for e in graph.edges}
+    missing -= set(graph.nodes)
+    if missing:
+        raise SeeknavError(f"{len(missing)} nodes have no initial guess (e.g. {min(missing)})")
+    factors = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    for k, p in graph.nodes.items():
+        values.insert(k, gtsam.Pose2(p.x, p.y, p.theta))
+    first = min(graph.nodes)
+    p0 = graph.nodes[first]
+    factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
+                                       gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
+    for e in graph.edges:
+        # g2o orders the information as (x, y, theta), as gtsam.Pose2's tangent space does
+        noise = gtsam.noiseModel.Gaussian.Information(e.information)
+        if robust != "none" and (robust_odometry or e.j != e.i + 1):
+            noise = gtsam.noiseModel.Robust.Create(_kernel(robust, kernel_width), noise)
+        m = e.measurement
+        factors.add(gtsam.BetweenFactorPose2(e.i, e.j, gtsam.Pose2(m.x, m.y, m.theta), noise))
+    params = gtsam.LevenbergMarquardtParams()
+    params.setMaxIterations(int(max_iterations))
+    params.setRelativeErrorTol(relative_tolerance)
+    initial = chi2(graph)
+    started = time.perf_counter()
+    optimizer = gtsam.LevenbergMarquardtOptimizer(factors, values, params)
+    solution = optimizer.optimize()
+    seconds = time.perf_counter() - started
+    poses = {}
+    for k in graph.nodes:
+        q = solution.atPose2(k)
+        poses[k] = Pose2(q.x(), q.y(), q.theta())
+    final = chi2(graph, poses)
+    if not math.isfinite(final):
+        raise SeeknavError("pose-graph optimization diverged (non-finite error)")
+    return OptimizationResult(poses=poses, initial_chi2=initial, final_chi2=final,
+                              iterations=int(optimizer.iterations()), seconds=seconds, robust=robust)
