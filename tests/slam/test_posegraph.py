@@ -45,9 +45,21 @@ def test_a_false_loop_closure_is_rejected_by_the_robust_kernel():
     # a confident, wrong loop closure: node 7 "is" at node 33's place
     g.add_edge(7, 33, Pose2(0.0, 0.0, 0.0), INFO)
     plain = optimize(g)
-    robust = optimize(g, robust="dcs", kernel_width=1.0)
     assert position_error(plain.poses, truth) > 0.5  # least squares bends the map
-    assert position_error(robust.poses, truth) < 0.15  # the kernel does not
+    for robust in ("dcs", "gnc"):
+        r = optimize(g, robust=robust, kernel_width=1.0)
+        assert position_error(r.poses, truth) < 0.15, robust  # the robust back ends do not
+
+
+def test_gnc_finds_the_optimum_from_a_poor_guess():
+    g, truth = loop_graph(np.random.default_rng(3), odom_noise=(0.05, 0.05, 0.02))  # as INFO says
+    g.add_edge(5, 30, Pose2(1.0, 1.0, 1.0), INFO)  # an outlier
+    plain_inliers = PoseGraph(nodes=dict(g.nodes), edges=g.edges[:-1])
+    best = optimize(plain_inliers).final_chi2
+    r = optimize(g, robust="gnc")
+    assert chi2(plain_inliers, optimize(g).poses) > 2 * best  # least squares pays for the outlier
+    # the outlier is switched off: the inliers reach their own optimum
+    assert chi2(plain_inliers, r.poses) == pytest.approx(best, rel=0.05)
 
 
 def test_chi2_of_exact_graph_is_zero_and_grows_with_error():
@@ -95,3 +107,4 @@ def test_real_pose_graphs_optimize(data_dir):
         r = optimize(g)
         assert r.final_chi2 < 0.1 * r.initial_chi2
         assert r.final_chi2 < 100  # both optima are near 40-45 with this chi-square
+        assert optimize(g, robust="gnc").final_chi2 == pytest.approx(r.final_chi2, rel=1e-3)

@@ -5,7 +5,11 @@ measured ``i_T_j`` with its 3x3 information matrix over ``(x, y, theta)``, the c
 g2o's ``EDGE_SE2``. :func:`optimize` builds GTSAM ``BetweenFactorPose2`` factors, optionally
 with a robust kernel (Huber, Cauchy, dynamic covariance scaling, Geman-McClure) so that a
 false loop closure cannot bend the map, anchors the first node, and runs Levenberg-Marquardt
-(Dellaert & Kaess, "Factor graphs for robot perception", 2017).
+(Dellaert & Kaess, "Factor graphs for robot perception", 2017). A plain kernel needs a
+good initial guess (from a poor one it may down-weight true loop closures too); ``gnc``
+instead runs graduated non-convexity (Yang et al., "Graduated non-convexity for robust
+spatial perception", RA-L 2020) with the odometry edges as known inliers, which finds the
+outliers from any initial guess at a few times the cost.
 
 GTSAM is an optional dependency (``pip install seeknav[slam]``).
 """
@@ -25,7 +29,7 @@ from seeknav.geometry import Pose2, wrap_angle
 
 __all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "chi2", "edge_errors", "RobustKernel"]
 
-RobustKernel = Literal["none", "huber", "cauchy", "dcs", "geman-mcclure"]
+RobustKernel = Literal["none", "huber", "cauchy", "dcs", "geman-mcclure", "gnc"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,7 +104,8 @@ def chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> float:
 
 @dataclass(frozen=True, slots=True)
 class OptimizationResult:
-    """The optimized poses and how the optimization went."""
+    """The optimized poses and how the optimization went (``iterations`` is 0 for ``gnc``,
+    which does not report them)."""
 
     poses: dict[int, Pose2]
     initial_chi2: float
@@ -142,9 +147,10 @@ def optimize(
         Nodes with initial guesses for every id that an edge names (see
         :meth:`PoseGraph.initialize_from_chain`).
     robust
-        Robust kernel on the loop-closure edges (``none`` keeps least squares).
+        Robust kernel on the loop-closure edges (``none`` keeps least squares), or ``gnc``.
     kernel_width
-        The kernel's width on the whitened (Mahalanobis) residual.
+        The kernel's width on the whitened (Mahalanobis) residual (not used by ``gnc``,
+        whose inlier threshold is the 99 % chi-square bound of 3 degrees of freedom).
     max_iterations, relative_tolerance
         Levenberg-Marquardt stopping rules.
     robust_odometry
@@ -166,10 +172,13 @@ def optimize(
     p0 = graph.nodes[first]
     factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
                                        gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
+    known_inliers = [0]  # the prior
     for e in graph.edges:
         # g2o orders the information as (x, y, theta), as gtsam.Pose2's tangent space does
         noise = gtsam.noiseModel.Gaussian.Information(e.information)
-        if robust != "none" and (robust_odometry or e.j != e.i + 1):
+        if e.j == e.i + 1 and not robust_odometry:
+            known_inliers.append(factors.size())
+        if robust not in ("none", "gnc") and (robust_odometry or e.j != e.i + 1):
             noise = gtsam.noiseModel.Robust.Create(_kernel(robust, kernel_width), noise)
         m = e.measurement
         factors.add(gtsam.BetweenFactorPose2(e.i, e.j, gtsam.Pose2(m.x, m.y, m.theta), noise))
@@ -178,8 +187,16 @@ def optimize(
     params.setRelativeErrorTol(relative_tolerance)
     initial = chi2(graph)
     started = time.perf_counter()
-    optimizer = gtsam.LevenbergMarquardtOptimizer(factors, values, params)
-    solution = optimizer.optimize()
+    if robust == "gnc":
+        gnc = gtsam.GncLMParams(params)
+        gnc.setKnownInliers(known_inliers)
+        optimizer = gtsam.GncLMOptimizer(factors, values, gnc)
+        solution = optimizer.optimize()
+        iterations = 0  # GNC does not report its inner iterations
+    else:
+        optimizer = gtsam.LevenbergMarquardtOptimizer(factors, values, params)
+        solution = optimizer.optimize()
+        iterations = int(optimizer.iterations())
     seconds = time.perf_counter() - started
     poses = {}
     for k in graph.nodes:
@@ -189,4 +206,4 @@ def optimize(
     if not math.isfinite(final):
         raise SeeknavError("pose-graph optimization diverged (non-finite error)")
     return OptimizationResult(poses=poses, initial_chi2=initial, final_chi2=final,
-                              iterations=int(optimizer.iterations()), seconds=seconds, robust=robust)
+                              iterations=iterations, seconds=seconds, robust=robust)
