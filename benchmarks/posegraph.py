@@ -26,31 +26,19 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import gtsam  # noqa: E402
-import numpy as np  # noqa: E402
 
 from common import RESULTS_DIR, machine, write_result  # noqa: E402
 from seeknav.data import data_path  # noqa: E402
 from seeknav.geometry import Pose2  # noqa: E402
 from seeknav.io.g2o import read_g2o  # noqa: E402
-from seeknav.slam.posegraph import chi2, optimize  # noqa: E402
+from seeknav.slam.posegraph import chi2, optimize, to_gtsam  # noqa: E402
 
 RESULTS = RESULTS_DIR / "posegraph.json"
 
 
 def gtsam_plain(graph) -> tuple[dict[int, Pose2], float]:
-    """Plain GTSAM: Gaussian between factors, a prior on the first node, default LM."""
-    factors = gtsam.NonlinearFactorGraph()
-    values = gtsam.Values()
-    for k, p in graph.nodes.items():
-        values.insert(k, gtsam.Pose2(p.x, p.y, p.theta))
-    first = min(graph.nodes)
-    p0 = graph.nodes[first]
-    factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
-                                       gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
-    for e in graph.edges:
-        m = e.measurement
-        factors.add(gtsam.BetweenFactorPose2(e.i, e.j, gtsam.Pose2(m.x, m.y, m.theta),
-                                             gtsam.noiseModel.Gaussian.Information(e.information)))
+    """Plain GTSAM on the same factors: Gaussian between factors, default Levenberg-Marquardt."""
+    factors, values, _ = to_gtsam(graph)
     start = time.perf_counter()
     result = gtsam.LevenbergMarquardtOptimizer(factors, values, gtsam.LevenbergMarquardtParams()).optimize()
     seconds = time.perf_counter() - start

@@ -27,6 +27,11 @@ __all__ = [
 ]
 
 
+def _check_range_interval(what: str, range_min: float, range_max: float) -> None:
+    if not 0 <= range_min < range_max:
+        raise ValueError(f"{what} needs 0 <= range_min < range_max, got {range_min}, {range_max}")
+
+
 @dataclass(frozen=True, slots=True)
 class LaserSpec:
     """What a 2D laser scanner measures: its beams, their range and the scan rate.
@@ -60,10 +65,7 @@ class LaserSpec:
             raise ValueError(f"LaserSpec.n_beams must be >= 1, got {self.n_beams}")
         if not self.angle_increment > 0:
             raise ValueError(f"LaserSpec.angle_increment must be > 0, got {self.angle_increment}")
-        if not 0 <= self.range_min < self.range_max:
-            raise ValueError(
-                f"LaserSpec needs 0 <= range_min < range_max, got {self.range_min}, {self.range_max}"
-            )
+        _check_range_interval("LaserSpec", self.range_min, self.range_max)
 
     @property
     def angle_max(self) -> float:
@@ -184,10 +186,7 @@ class LaserScan:
             raise ValueError("LaserScan.angle_min and angle_increment must be finite")
         if self.angle_increment == 0:
             raise ValueError("LaserScan.angle_increment must not be 0")
-        if not 0 <= self.range_min < self.range_max:
-            raise ValueError(
-                f"LaserScan needs 0 <= range_min < range_max, got {self.range_min}, {self.range_max}"
-            )
+        _check_range_interval("LaserScan", self.range_min, self.range_max)
         angles = self.angle_min + self.angle_increment * np.arange(ranges.size)
         angles.setflags(write=False)
         object.__setattr__(self, "_angles", angles)

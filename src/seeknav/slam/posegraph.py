@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from seeknav.errors import SeeknavError
 from seeknav.geometry import Pose2, wrap_angle
 
-__all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "chi2", "edge_errors", "RobustKernel"]
+__all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "to_gtsam", "chi2", "edge_errors", "RobustKernel"]
 
 RobustKernel = Literal["none", "huber", "cauchy", "dcs", "geman-mcclure", "gnc"]
 
@@ -130,6 +130,43 @@ def _kernel(name: str, width: float):  # -> gtsam mEstimator
     raise ValueError(f"unknown robust kernel {name!r} (none, huber, cauchy, dcs, geman-mcclure)")
 
 
+def to_gtsam(
+    graph: PoseGraph,
+    *,
+    robust: RobustKernel = "none",
+    kernel_width: float = 1.0,
+    robust_odometry: bool = False,
+) -> tuple["gtsam.NonlinearFactorGraph", "gtsam.Values", list[int]]:
+    """The graph as GTSAM factors (a tight prior on the first node, one ``BetweenFactorPose2``
+    per edge, robust where asked), initial values, and the indices of the factors known to be
+    inliers (the prior and, unless ``robust_odometry``, the odometry edges)."""
+    import gtsam
+
+    missing = {e.i for e in graph.edges} | {e.j for e in graph.edges}
+    missing -= set(graph.nodes)
+    if missing:
+        raise SeeknavError(f"{len(missing)} nodes have no initial guess (e.g. {min(missing)})")
+    factors = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    for k, p in graph.nodes.items():
+        values.insert(k, gtsam.Pose2(p.x, p.y, p.theta))
+    first = min(graph.nodes)
+    p0 = graph.nodes[first]
+    factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
+                                       gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
+    known_inliers = [0]  # the prior
+    for e in graph.edges:
+        # g2o orders the information as (x, y, theta), as gtsam.Pose2's tangent space does
+        noise = gtsam.noiseModel.Gaussian.Information(e.information)
+        if e.j == e.i + 1 and not robust_odometry:
+            known_inliers.append(factors.size())
+        if robust not in ("none", "gnc") and (robust_odometry or e.j != e.i + 1):
+            noise = gtsam.noiseModel.Robust.Create(_kernel(robust, kernel_width), noise)
+        m = e.measurement
+        factors.add(gtsam.BetweenFactorPose2(e.i, e.j, gtsam.Pose2(m.x, m.y, m.theta), noise))
+    return factors, values, known_inliers
+
+
 def optimize(
     graph: PoseGraph,
     *,
@@ -160,28 +197,8 @@ def optimize(
         import gtsam
     except ImportError:  # pragma: no cover - exercised only without the extra
         raise SeeknavError("pose-graph optimization needs GTSAM: pip install 'seeknav[slam]'") from None
-    missing = {e.i for e in graph.edges} | {e.j for e in graph.edges}
-    missing -= set(graph.nodes)
-    if missing:
-        raise SeeknavError(f"{len(missing)} nodes have no initial guess (e.g. {min(missing)})")
-    factors = gtsam.NonlinearFactorGraph()
-    values = gtsam.Values()
-    for k, p in graph.nodes.items():
-        values.insert(k, gtsam.Pose2(p.x, p.y, p.theta))
-    first = min(graph.nodes)
-    p0 = graph.nodes[first]
-    factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
-                                       gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
-    known_inliers = [0]  # the prior
-    for e in graph.edges:
-        # g2o orders the information as (x, y, theta), as gtsam.Pose2's tangent space does
-        noise = gtsam.noiseModel.Gaussian.Information(e.information)
-        if e.j == e.i + 1 and not robust_odometry:
-            known_inliers.append(factors.size())
-        if robust not in ("none", "gnc") and (robust_odometry or e.j != e.i + 1):
-            noise = gtsam.noiseModel.Robust.Create(_kernel(robust, kernel_width), noise)
-        m = e.measurement
-        factors.add(gtsam.BetweenFactorPose2(e.i, e.j, gtsam.Pose2(m.x, m.y, m.theta), noise))
+    factors, values, known_inliers = to_gtsam(graph, robust=robust, kernel_width=kernel_width,
+                                              robust_odometry=robust_odometry)
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(int(max_iterations))
     params.setRelativeErrorTol(relative_tolerance)
