@@ -1,0 +1,63 @@
+"""``seeknav match``: match two images and fit the homography from the first to the second.
+
+Features of both images, two-way ratio-test matching by descriptor angle (Hamming for binary
+descriptors), then a USAC homography. ``--json`` prints ``{"matches", "inliers", "homography",
+"time_ms"}``: ``homography`` (a 3x3 list, or null) maps pixels of IMG1 into IMG2, and
+``time_ms`` covers both images' features, the matching and the homography.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from seeknav.cli.common import add_json, add_seed, print_json
+from seeknav.cli.features import add_method, method_options
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    from seeknav.vision.matching import DEFAULT_RATIO
+
+    p = sub.add_parser("match", help="match two images and estimate the homography between them",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("image1", type=Path)
+    p.add_argument("image2", type=Path)
+    add_method(p)
+    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--draw", type=Path, default=None, metavar="FILE", help="write a picture of the matches (PNG)")
+    add_seed(p, 0)
+    add_json(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from seeknav.io.images import read_gray
+    from seeknav.vision.features import create_method
+    from seeknav.vision.homography import estimate_homography
+    from seeknav.vision.matching import match_features
+
+    a, b = read_gray(args.image1), read_gray(args.image2)
+    method = create_method(args.method, **method_options(args))
+    rng = np.random.default_rng(args.seed)
+    t0 = time.perf_counter()
+    fa, fb = method(a), method(b)
+    m = match_features(fa, fb, ratio=args.ratio)
+    pa, pb = m.points(fa, fb)
+    hom = estimate_homography(pa, pb, rng=rng)
+    ms = (time.perf_counter() - t0) * 1000.0
+    result = {"matches": len(m), "inliers": hom.n_inliers,
+              "homography": None if hom.H is None else hom.H.tolist(), "time_ms": round(ms, 3)}
+    if args.draw is not None:
+        from seeknav.io.images import write_image
+        from seeknav.viz.matches import draw_matches
+
+        write_image(args.draw, draw_matches(a, b, pa, pb, inliers=hom.inliers))
+    if args.json:
+        print_json(result)
+    else:
+        print(f"{len(m)} two-way matches, {hom.n_inliers} homography inliers, {ms:.1f} ms"
+              + ("" if hom.found else " (no homography)"))
+    return 0

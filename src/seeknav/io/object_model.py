@@ -1,0 +1,96 @@
+"""Object model files: a ``.npz`` archive of arrays plus a JSON header, no pickle.
+
+Arrays: ``points (N, 2)``, ``scales``, ``orientations``, ``responses``, ``descriptors (N, D)``,
+``support (N,)``, ``outline (4, 2)``; ``meta`` holds a JSON string with ``format``
+(``"seeknav-object-model"``), ``version``, ``method``, ``options``, ``binary``, ``size``,
+``n_views`` and ``name``. Loading never unpickles (``allow_pickle=False``); a file that is not
+such an archive, or whose arrays do not fit together, is a one-line :class:`BadInput`.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from seeknav.errors import BadInput
+from seeknav.io.atomic import atomic_path
+from seeknav.vision.features import Features
+from seeknav.vision.recognition import ObjectModel
+
+__all__ = ["FORMAT", "VERSION", "save_object_model", "load_object_model"]
+
+FORMAT = "seeknav-object-model"
+VERSION = 1
+_ARRAYS = ("points", "scales", "orientations", "responses", "descriptors", "support", "outline")
+
+
+def save_object_model(path: str | Path, model: ObjectModel) -> Path:
+    """Write ``model`` to ``path`` (``.npz``) atomically."""
+    meta = {
+        "format": FORMAT,
+        "version": VERSION,
+        "method": model.method,
+        "options": model.options,
+        "binary": model.features.binary,
+        "size": list(model.size),
+        "n_views": model.n_views,
+        "name": model.name,
+    }
+    f = model.features
+    target = Path(path)
+    with atomic_path(target, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, meta=np.array(json.dumps(meta)), points=f.points, scales=f.scales,
+                                orientations=f.orientations, responses=f.responses, descriptors=f.descriptors,
+                                support=model.support, outline=model.outline)
+    return target
+
+
+def load_object_model(path: str | Path) -> ObjectModel:
+    """Read an object model written by :func:`save_object_model`.
+
+    Raises
+    ------
+    BadInput
+        Missing, truncated or corrupt file, a wrong format or version, or inconsistent arrays.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise BadInput("no such model file", source=p)
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise BadInput(f"not a readable object model ({exc.__class__.__name__})", source=p) from None
+    if "meta" not in arrays:
+        raise BadInput("not an object model: no meta header", source=p, field="meta")
+    try:
+        meta = json.loads(str(arrays["meta"]))
+    except json.JSONDecodeError:
+        raise BadInput("the meta header is not JSON", source=p, field="meta") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise BadInput(f"not a {FORMAT} file", source=p, field="meta.format")
+    if meta.get("version") != VERSION:
+        raise BadInput(f"unsupported version {meta.get('version')!r} (this seeknav reads {VERSION})",
+                       source=p, field="meta.version")
+    for key in _ARRAYS:
+        if key not in arrays:
+            raise BadInput("missing array", source=p, field=key)
+    for key in ("method", "options", "binary", "size"):
+        if key not in meta:
+            raise BadInput("missing from the header", source=p, field=f"meta.{key}")
+    try:
+        feats = Features(arrays["points"], arrays["scales"], arrays["orientations"], arrays["responses"],
+                         arrays["descriptors"], str(meta["method"]), bool(meta["binary"]))
+        size = tuple(int(v) for v in meta["size"])
+        if len(size) != 2:
+            raise BadInput("must be [width, height]", field="meta.size")
+        return ObjectModel(str(meta["method"]), dict(meta["options"]), feats, arrays["support"], size,
+                           arrays["outline"], int(meta.get("n_views", 1)), str(meta.get("name", "")))
+    except BadInput as exc:
+        raise BadInput(exc.message, source=p, field=exc.field) from None
+    except (TypeError, ValueError) as exc:
+        raise BadInput(f"inconsistent model: {exc}", source=p) from None

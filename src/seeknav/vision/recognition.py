@@ -1,0 +1,418 @@
+"""Object models and recognition: train from views, detect in a scene, outline the object.
+
+A feature :class:`ObjectModel` holds the features of an object in the coordinates of its first
+(reference) training image, its outline there, and how many views each feature was seen in.
+With several training images, each further view is matched to the reference (two-way ratio
+test), a homography is fitted, and the view's features are *clustered* with the reference
+features they match (a cluster's descriptor is the normalized mean of its members); the view's
+unmatched features inside the object's outline join as new clusters, mapped into reference
+coordinates. So the model holds what recurs across views and what only some views show.
+
+Detection: scene features are matched to the model (two-way ratio test: the *score*); at
+``score >= min_score`` the object is recognized (the humanoid paper's N = 5); a robust
+homography then gives the outline in the scene.
+
+The colour-contour baseline (:class:`ColorContourRecognizer`, the humanoid paper's earlier
+method) sits behind the same :class:`Recognizer` interface.
+
+References
+----------
+D. G. Lowe, "Distinctive image features from scale-invariant keypoints", IJCV 60(2), 2004,
+section 7 (object recognition by clustered matches and a geometric fit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, Sequence
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.errors import BadInput
+from seeknav.vision.features import Features, create_method, normalize_rows
+from seeknav.vision.homography import (
+    estimate_homography,
+    is_convex_quad,
+    outline_from_homography,
+    polygon_area,
+    project_points,
+    rectangle,
+)
+from seeknav.vision.image import check_gray
+from seeknav.vision.matching import DEFAULT_MIN_SCORE, DEFAULT_RATIO, Matches, match_features
+
+__all__ = [
+    "Detection",
+    "Recognizer",
+    "ObjectModel",
+    "train_object_model",
+    "FeatureRecognizer",
+    "ColorModel",
+    "ColorContourRecognizer",
+    "make_recognizer",
+    "RECOGNIZER_METHODS",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Detection:
+    """The result of looking for an object in a scene.
+
+    Attributes
+    ----------
+    found : bool
+        Recognized (``score >= min_score`` for feature models).
+    score : int
+        Two-way matches (feature models) or the contour's area in pixels (colour baseline).
+    inliers : int
+        Matches agreeing with the homography (0 without one).
+    outline : ndarray, shape (4, 2), or None
+        The object's outline in the scene, pixels; ``None`` when it could not be located.
+    homography : ndarray, shape (3, 3), or None
+        Maps model (reference image) pixels into scene pixels.
+    matches : Matches
+        The model-to-scene matches (empty for the colour baseline).
+    """
+
+    found: bool
+    score: int
+    inliers: int = 0
+    outline: NDArray[np.float64] | None = None
+    homography: NDArray[np.float64] | None = None
+    matches: Matches = field(default_factory=Matches.empty)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-friendly dict: ``found, score, inliers, outline, homography``."""
+        return {
+            "found": bool(self.found),
+            "score": int(self.score),
+            "inliers": int(self.inliers),
+            "outline": None if self.outline is None else np.round(self.outline, 3).tolist(),
+            "homography": None if self.homography is None else self.homography.tolist(),
+        }
+
+
+class Recognizer(Protocol):
+    """Anything that looks for one trained object in a scene image."""
+
+    def detect(self, scene: np.ndarray, *, rng: np.random.Generator) -> Detection:  # pragma: no cover
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectModel:
+    """Features of an object in its reference image's pixel coordinates.
+
+    Attributes
+    ----------
+    method : str
+        Feature method name (see :func:`seeknav.vision.features.method_names`).
+    options : dict
+        The method's options, to extract scene features the same way.
+    features : Features
+        One row per feature cluster.
+    support : ndarray of int64, shape (N,)
+        Number of training views each feature was seen in.
+    size : (int, int)
+        Reference image ``(width, height)``, pixels.
+    outline : ndarray, shape (4, 2)
+        The object's outline in the reference image (its border by default).
+    n_views : int
+        Training images used (views whose homography failed are not counted).
+    name : str
+        A label for reports.
+    """
+
+    method: str
+    options: dict[str, Any]
+    features: Features
+    support: NDArray[np.int64]
+    size: tuple[int, int]
+    outline: NDArray[np.float64]
+    n_views: int = 1
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        sup = np.asarray(self.support, dtype=np.int64).reshape(-1)
+        if sup.shape != (len(self.features),):
+            raise BadInput(f"has {sup.shape[0]} values for {len(self.features)} features", field="support")
+        object.__setattr__(self, "support", sup)
+        out = np.asarray(self.outline, dtype=np.float64)
+        if out.shape != (4, 2) or not np.isfinite(out).all():
+            raise BadInput(f"must be 4 finite [x, y] corners, got shape {out.shape}", field="outline")
+        object.__setattr__(self, "outline", out)
+        w, h = (int(v) for v in self.size)
+        if w <= 0 or h <= 0:
+            raise BadInput(f"must be positive, got {self.size}", field="size")
+        object.__setattr__(self, "size", (w, h))
+
+    def extractor(self):
+        """The feature method this model was trained with."""
+        return create_method(self.method, **self.options)
+
+
+def _mean_descriptor(rows: list[np.ndarray], binary: bool) -> np.ndarray:
+    stack = np.vstack(rows)
+    if binary:  # bitwise majority
+        bits = np.unpackbits(stack, axis=1).mean(axis=0) >= 0.5
+        return np.packbits(bits.astype(np.uint8))
+    return normalize_rows(stack.mean(axis=0, keepdims=True))[0]
+
+
+def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-sift",
+                       options: dict[str, Any] | None = None, outline: np.ndarray | None = None,
+                       rng: np.random.Generator, ratio: float = DEFAULT_RATIO,
+                       min_view_inliers: int = DEFAULT_MIN_SCORE, min_support: int = 1,
+                       name: str = "") -> ObjectModel:
+    """Build an object model from one or several grey images of the object.
+
+    Parameters
+    ----------
+    images
+        ``(rows, cols)`` grey images; the first is the reference view (model coordinates).
+    method, options
+        Feature method and its options.
+    outline
+        ``(4, 2)`` object corners in the reference image (default: the whole image).
+    rng
+        Seeds the homographies between views.
+    ratio
+        Ratio test of the view-to-reference matching.
+    min_view_inliers
+        A further view joins the model when its homography to the reference has this many
+        inliers; other views are left out.
+    min_support
+        Keep only clusters seen in at least this many views (1 keeps everything).
+    name
+        A label.
+
+    Returns
+    -------
+    ObjectModel
+    """
+    if len(images) == 0:
+        raise BadInput("no training images", field="images")
+    extractor = create_method(method, **(options or {}))
+    ref_img = check_gray(images[0], name="training image 1")
+    h, w = ref_img.shape
+    ref_outline = rectangle(w, h) if outline is None else np.asarray(outline, dtype=np.float64)
+    ref = extractor(ref_img)
+    clusters: list[list[np.ndarray]] = [[d] for d in ref.descriptors]
+    pts = [ref.points]
+    scales = [ref.scales]
+    oris = [ref.orientations]
+    resps = [ref.responses]
+    extra_desc: list[np.ndarray] = []
+    n_views = 1
+    for k, img in enumerate(images[1:], start=2):
+        view = extractor(check_gray(img, name=f"training image {k}"))
+        m = match_features(ref, view, ratio=ratio)
+        if len(m) < max(4, min_view_inliers):
+            continue
+        pa, pb = m.points(ref, view)
+        hom = estimate_homography(pa, pb, rng=rng)
+        if not hom.found or hom.n_inliers < min_view_inliers:
+            continue
+        n_views += 1
+        inl = hom.inliers
+        for qi, ti in zip(m.query[inl], m.train[inl]):
+            clusters[qi].append(view.descriptors[ti])
+        # the view's other features inside the object join the model in reference coordinates
+        matched = np.zeros(len(view), bool)
+        matched[m.train] = True
+        view_outline = outline_from_homography(hom.H, ref_outline)
+        if not is_convex_quad(view_outline):
+            continue
+        inside = np.array([cv2.pointPolygonTest(view_outline.astype(np.float32), (float(x), float(y)), False) > 0
+                           for x, y in view.points]) if len(view) else np.zeros(0, bool)
+        new = np.nonzero(~matched & inside)[0]
+        if len(new):
+            H_inv = np.linalg.inv(hom.H)
+            p_ref = project_points(H_inv, view.points[new])
+            zoom = np.sqrt(polygon_area(ref_outline) / max(polygon_area(view_outline), 1e-9))
+            ok = np.isfinite(p_ref).all(axis=1)
+            new, p_ref = new[ok], p_ref[ok]
+            pts.append(p_ref)
+            scales.append(view.scales[new] * zoom)
+            oris.append(view.orientations[new])
+            resps.append(view.responses[new])
+            extra_desc.extend(view.descriptors[new])
+    desc = [_mean_descriptor(c, ref.binary) for c in clusters] + list(extra_desc)
+    support = np.array([len(c) for c in clusters] + [1] * len(extra_desc), dtype=np.int64)
+    dim = ref.dimension if len(ref) else extractor.dimension
+    feats = Features(np.vstack(pts), np.concatenate(scales), np.concatenate(oris), np.concatenate(resps),
+                     np.vstack(desc) if desc else np.zeros((0, dim)), method, ref.binary)
+    keep = support >= int(min_support)
+    return ObjectModel(method, extractor.options(), feats.subset(keep), support[keep], (w, h), ref_outline,
+                       n_views, name)
+
+
+class FeatureRecognizer:
+    """Recognize an :class:`ObjectModel` in scenes: matches, score, homography, outline.
+
+    Parameters
+    ----------
+    model
+        The trained object.
+    ratio
+        Lowe's ratio.
+    min_score
+        Recognized at this many two-way matches (the paper's N).
+    threshold
+        Homography inlier threshold, pixels.
+    """
+
+    def __init__(self, model: ObjectModel, *, ratio: float = DEFAULT_RATIO, min_score: int = DEFAULT_MIN_SCORE,
+                 threshold: float = 3.0) -> None:
+        self.model = model
+        self.ratio = float(ratio)
+        self.min_score = int(min_score)
+        self.threshold = float(threshold)
+        self.extractor = model.extractor()
+
+    def detect_features(self, scene: Features, *, rng: np.random.Generator) -> Detection:
+        """Detect the object among already extracted scene features."""
+        m = match_features(self.model.features, scene, ratio=self.ratio)
+        score = len(m)
+        found = score >= self.min_score
+        if score < 4:
+            return Detection(found, score, 0, None, None, m)
+        pa, pb = m.points(self.model.features, scene)
+        hom = estimate_homography(pa, pb, rng=rng, threshold=self.threshold)
+        if not hom.found:
+            return Detection(found, score, 0, None, None, m)
+        outline = outline_from_homography(hom.H, self.model.outline)
+        if not is_convex_quad(outline):
+            return Detection(found, score, hom.n_inliers, None, hom.H, m)
+        return Detection(found, score, hom.n_inliers, outline, hom.H, m)
+
+    def detect(self, scene: np.ndarray, *, rng: np.random.Generator) -> Detection:
+        """Detect the object in a grey scene image (``(rows, cols)`` uint8 or float32)."""
+        return self.detect_features(self.extractor(scene), rng=rng)
+
+
+@dataclass(frozen=True, eq=False)
+class ColorModel:
+    """The colour-contour baseline's model: a hue band (or a grey band) and the object's aspect.
+
+    Attributes
+    ----------
+    hue : (float, float)
+        OpenCV hue range (0..180, may wrap: ``lo > hi``); ``None`` for a grey band.
+    min_saturation, min_value : float
+        Lower bounds of saturation and value (0..255).
+    gray : (float, float) or None
+        Grey-level band used when the object has no clear colour.
+    """
+
+    hue: tuple[float, float] | None
+    min_saturation: float
+    min_value: float
+    gray: tuple[float, float] | None = None
+
+
+class ColorContourRecognizer:
+    """The humanoid paper's earlier recognizer: threshold on colour (or intensity), take the contour.
+
+    Training learns the object's dominant hue (from saturated pixels) or, for a grey object, its
+    grey band. Detection thresholds the scene, cleans the mask with an opening and a closing,
+    and takes the largest contour; its minimum-area rectangle is the outline.
+
+    Parameters
+    ----------
+    model
+        From :meth:`train`.
+    min_area
+        Smallest accepted contour, as a fraction of the scene's area.
+    """
+
+    def __init__(self, model: ColorModel, *, min_area: float = 0.002) -> None:
+        self.model = model
+        self.min_area = float(min_area)
+
+    @staticmethod
+    def _bgr(image: np.ndarray, name: str) -> np.ndarray:
+        if not isinstance(image, np.ndarray) or image.dtype != np.uint8:
+            raise BadInput("expected a uint8 image", field=name)
+        if image.ndim == 2:
+            check_gray(image, name=name)
+            return cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+        if image.ndim != 3 or image.shape[2] != 3 or min(image.shape[:2]) < 16:
+            raise BadInput(f"expected a BGR image (rows, cols, 3) of at least 16x16, got {image.shape}", field=name)
+        return image
+
+    @classmethod
+    def train(cls, images: Sequence[np.ndarray], *, min_saturation: float = 80.0, min_area: float = 0.002,
+              hue_tolerance: float = 10.0) -> "ColorContourRecognizer":
+        """Learn the object's colour from BGR (or grey) ``uint8`` images that show mostly the object."""
+        if len(images) == 0:
+            raise BadInput("no training images", field="images")
+        hsv = np.vstack([cv2.cvtColor(cls._bgr(im, f"training image {k + 1}"), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+                         for k, im in enumerate(images)])
+        sat = hsv[:, 1] >= min_saturation
+        if sat.mean() > 0.3:
+            hist = np.bincount(hsv[sat, 0], minlength=180).astype(float)
+            hist = np.convolve(np.concatenate([hist[-5:], hist, hist[:5]]), np.ones(11) / 11, "valid")
+            peak = float(np.argmax(hist))
+            lo, hi = (peak - hue_tolerance) % 180, (peak + hue_tolerance) % 180
+            min_val = float(np.percentile(hsv[sat, 2], 5)) * 0.5
+            return cls(ColorModel((lo, hi), float(min_saturation), min_val), min_area=min_area)
+        v = hsv[:, 2].astype(float)
+        lo, hi = np.percentile(v, [5, 95])
+        return cls(ColorModel(None, 0.0, 0.0, (float(lo), float(hi))), min_area=min_area)
+
+    def mask(self, scene: np.ndarray) -> NDArray[np.uint8]:
+        """The thresholded, cleaned mask (255 = object colour) of a scene."""
+        bgr = self._bgr(scene, "scene")
+        hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
+        m = self.model
+        if m.hue is not None:
+            lo, hi = m.hue
+            h = hsv[:, :, 0].astype(np.float32)
+            in_hue = (h >= lo) & (h <= hi) if lo <= hi else (h >= lo) | (h <= hi)
+            mask = in_hue & (hsv[:, :, 1] >= m.min_saturation) & (hsv[:, :, 2] >= m.min_value)
+        else:
+            lo, hi = m.gray
+            mask = (hsv[:, :, 2] >= lo) & (hsv[:, :, 2] <= hi)
+        mask = mask.astype(np.uint8) * 255
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+        return cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+
+    def detect(self, scene: np.ndarray, *, rng: np.random.Generator | None = None) -> Detection:
+        """Find the largest contour of the object's colour; its minimum-area rectangle is the outline."""
+        mask = self.mask(scene)
+        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        if not contours:
+            return Detection(False, 0)
+        best = max(contours, key=cv2.contourArea)
+        area = float(cv2.contourArea(best))
+        if area < self.min_area * mask.size:
+            return Detection(False, int(area))
+        box = cv2.boxPoints(cv2.minAreaRect(best)).astype(np.float64)
+        # clockwise from the top-left-most corner, like rectangle()
+        start = int(np.argmin(box.sum(axis=1)))
+        box = np.roll(box, -start, axis=0)
+        e1, e2 = box[1] - box[0], box[2] - box[1]
+        if e1[0] * e2[1] - e1[1] * e2[0] < 0:
+            box = box[[0, 3, 2, 1]]
+        return Detection(True, int(area), 0, box, None)
+
+
+#: Recognizer method names: every feature method plus the colour baseline.
+RECOGNIZER_METHODS = ("color-contour",)
+
+
+def make_recognizer(method: str, images: Sequence[np.ndarray], *, rng: np.random.Generator,
+                    options: dict[str, Any] | None = None, ratio: float = DEFAULT_RATIO,
+                    min_score: int = DEFAULT_MIN_SCORE, outline: np.ndarray | None = None) -> Recognizer:
+    """Train a recognizer by name: a feature method (``harris-sift``, ``sift``, ...) or ``color-contour``.
+
+    Feature methods take grey images; the colour baseline takes BGR images.
+    """
+    if method == "color-contour":
+        return ColorContourRecognizer.train(images, **(options or {}))
+    model = train_object_model(images, method=method, options=options, rng=rng, ratio=ratio, outline=outline)
+    return FeatureRecognizer(model, ratio=ratio, min_score=min_score)

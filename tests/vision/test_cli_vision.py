@@ -1,0 +1,70 @@
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from seeknav.cli.main import main
+from seeknav.io.keypoints import read_keypoints
+
+
+@pytest.fixture()
+def pair(tmp_path, box_images):
+    box, scene = box_images
+    a, b = tmp_path / "box.png", tmp_path / "scene.png"
+    cv2.imwrite(str(a), box)
+    cv2.imwrite(str(b), scene)
+    return a, b
+
+
+def test_features_command_writes_a_readable_file(pair, tmp_path, capsys):
+    out = tmp_path / "k.txt"
+    assert main(["features", str(pair[0]), "--method", "surf", "--out", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["count"] == len(read_keypoints(out)) > 0 and info["dimension"] == 64
+
+
+def test_match_command_json(pair, capsys):
+    assert main(["match", str(pair[0]), str(pair[1]), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res) == {"matches", "inliers", "homography", "time_ms"}
+    assert res["inliers"] >= 20 and np.array(res["homography"]).shape == (3, 3)
+    # the box's top-left corner lands near its place in the scene
+    H = np.array(res["homography"])
+    p = H @ [0, 0, 1]
+    assert np.hypot(p[0] / p[2] - 118, p[1] / p[2] - 161) < 6
+
+
+def test_recognize_command_json_and_model_file(pair, tmp_path, capsys):
+    model = tmp_path / "box.npz"
+    draw = tmp_path / "draw"
+    assert main(["recognize", "--json", "--method", "orb", "--save-model", str(model), "--draw", str(draw),
+                 "--train", str(pair[0]), "--", str(pair[1])]) == 0
+    res = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert res["found"] and len(res["outline"]) == 4 and res["time_ms"] > 0
+    assert (draw / "scene-outline.png").exists() and (draw / "scene-matches.png").exists()
+    assert main(["recognize", str(pair[1]), "--json", "--train", str(model)]) == 0
+    assert json.loads(capsys.readouterr().out)["found"]
+
+
+@pytest.mark.parametrize("content", [b"", b"not an image", None])
+def test_bad_input_is_one_line_exit_2(pair, tmp_path, capsys, content):
+    bad = tmp_path / "bad.png"
+    if content is None:
+        cv2.imwrite(str(bad), np.zeros((5, 5), np.uint8))  # tiny
+    else:
+        bad.write_bytes(content)
+    assert main(["match", str(bad), str(pair[1])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "bad.png" in err or "too small" in err
+
+
+def test_corrupt_model_is_one_line_exit_2(pair, tmp_path, capsys):
+    bad = tmp_path / "m.npz"
+    bad.write_bytes(b"PK\x03\x04 garbage")
+    assert main(["recognize", "--train", str(bad), "--", str(pair[1])]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "m.npz" in err
