@@ -17,7 +17,12 @@ COMMANDS = {
     "sim": "seeknav.cli.sim",
     "demo": "seeknav.cli.demo",
     "scenarios": "seeknav.cli.scenarios",
+    "odom": "seeknav.cli.odom",
+    "lines": "seeknav.cli.lines",
     "eval-slam": "seeknav.cli.eval_slam",
+    "features": "seeknav.cli.features",
+    "match": "seeknav.cli.match",
+    "recognize": "seeknav.cli.recognize",
 }
 
 

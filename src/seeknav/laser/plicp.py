@@ -1,0 +1,753 @@
+"""PLICP: point-to-line ICP scan matching with Censi's closed-form step (Censi 2008).
+
+:func:`plicp` aligns a *current* scan to a *reference* scan and returns ``ref_T_cur``, the
+pose of the current scan's laser frame in the reference scan's laser frame, so that
+``ref_T_cur.transform_points(cur.points())`` falls on the reference scan's surfaces.
+
+Each iteration
+
+1. moves the current points into the reference frame with the estimate;
+2. finds, for each point, the closest reference point ``j1`` and the closer of its two
+   neighbours in the scan, ``j2`` (the segment ``j1 j2`` is the local surface). The search
+   uses the reference scan's angular order, as csm does: it starts at the beam whose bearing
+   is the point's bearing and walks outwards until ``|p| sin(dphi)``, a lower bound on the
+   distance of any further beam's reading, exceeds the best distance found (exact nearest
+   neighbour, a few beams per point);
+3. trims outliers: correspondences farther than ``max_correspondence_dist`` are dropped,
+   then those beyond ``adaptive_mult`` times the ``adaptive_order`` quantile of the
+   point-to-line distances, keeping at most ``trim_fraction`` of them (csm's adaptive
+   trimming);
+4. solves ``min sum_i (n_i . (R q_i + t - p_i))^2`` over ``(t, R)`` *exactly*: with
+   ``x = (t_x, t_y, cos th, sin th)`` the cost is quadratic, ``x^T M x + g^T x``, under
+   ``x_3^2 + x_4^2 = 1``; a Lagrange multiplier turns it into a quartic in the multiplier,
+   whose largest real root gives the global minimum (Censi 2008, section IV).
+
+It stops when the step is below ``epsilon_xy`` / ``epsilon_theta``. The covariance is the
+Hessian estimate ``sigma^2 (J^T J)^{-1}`` of the point-to-line residuals at the solution
+(Bengtsson & Baerveldt 2003), ``sigma^2`` their variance: along a corridor, where the walls
+do not constrain the motion, the variance of that direction is large.
+
+:func:`match_scans` adds a coarse correlative search (Olson 2009) when PLICP alone, started at
+the initial guess, does not fit well: a small grid of rotations and translations around the
+guess is scored on a distance lookup of the reference scan, and PLICP is refined from the best
+cells. This widens the basin of convergence to the 0.3 m / 15 degree errors of key-scan
+odometry.
+
+Hot loops are compiled with numba (``cache=True``); the first call compiles them.
+
+References
+----------
+.. [1] A. Censi, "An ICP variant using a point-to-line metric", ICRA 2008.
+.. [2] O. Bengtsson, A.-J. Baerveldt, "Robot localization based on scan-matching:
+   estimating the covariance matrix for the IDC algorithm", Robotics and Autonomous Systems
+   43(1), 2003.
+.. [3] E. Olson, "Real-time correlative scan matching", ICRA 2009.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.geometry import Pose2, wrap_angle
+from seeknav.laser.errors import ScanMatchFailed
+from seeknav.sensors.laser import LaserScan
+
+__all__ = ["ScanMatchResult", "PLICPOptions", "plicp", "match_scans"]
+
+_STATUS = {0: "not_converged", 1: "converged", 2: "too_few_correspondences", 3: "singular"}
+
+
+# --------------------------------------------------------------------------- options and result
+@dataclass(frozen=True, slots=True)
+class PLICPOptions:
+    """Parameters of :func:`plicp` (csm's names where csm has them).
+
+    Parameters
+    ----------
+    max_iterations
+        Iterations at most.
+    max_correspondence_dist
+        Correspondences farther than this (metres, point to closest reference point) are
+        dropped.
+    trim_fraction
+        At most this fraction of the correspondences (the closest) is kept.
+    adaptive_order, adaptive_mult
+        Correspondences beyond ``adaptive_mult`` times the ``adaptive_order`` quantile of the
+        point-to-line distances are dropped (never those closer than half of
+        ``close_tolerance``).
+    epsilon_xy, epsilon_theta
+        Convergence: a step below both (metres, radians) ends the iterations.
+    min_points
+        A scan with fewer valid readings than this is not matched.
+    min_correspondence_fraction
+        Fewer correspondences than this fraction of the current scan's valid points (and
+        fewer than ``min_points``) is a failure.
+    max_neighbor_gap, neighbor_gap_beams
+        ``j1`` and ``j2`` make a segment only if they are closer than
+        ``max(max_neighbor_gap, neighbor_gap_beams * r * angle_increment)`` metres.
+    sigma_floor
+        Lower bound of the residual standard deviation used in the covariance, metres.
+    close_tolerance
+        A current point whose point-to-line distance is below this (metres) counts in the
+        result's ``close_fraction``, the consensus that ranks hypotheses.
+    """
+
+    max_iterations: int = 40
+    max_correspondence_dist: float = 0.5
+    trim_fraction: float = 0.95
+    adaptive_order: float = 0.7
+    adaptive_mult: float = 3.0
+    epsilon_xy: float = 1e-4
+    epsilon_theta: float = 1e-4
+    min_points: int = 10
+    min_correspondence_fraction: float = 0.2
+    max_neighbor_gap: float = 0.3
+    neighbor_gap_beams: float = 5.0
+    sigma_floor: float = 0.005
+    close_tolerance: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.max_iterations < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations}")
+        if not self.max_correspondence_dist > 0:
+            raise ValueError(f"max_correspondence_dist must be > 0, got {self.max_correspondence_dist}")
+        if not 0 < self.trim_fraction <= 1:
+            raise ValueError(f"trim_fraction must be in (0, 1], got {self.trim_fraction}")
+        if not 0 < self.adaptive_order <= 1 or not self.adaptive_mult > 0:
+            raise ValueError("adaptive_order must be in (0, 1] and adaptive_mult > 0")
+        if self.min_points < 3:
+            raise ValueError(f"min_points must be >= 3, got {self.min_points}")
+
+
+DEFAULT_OPTIONS = PLICPOptions()
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ScanMatchResult:
+    """What a scan match found, and whether it can be trusted.
+
+    Attributes
+    ----------
+    ref_T_cur
+        Pose of the current scan's laser frame in the reference scan's laser frame.
+    covariance
+        ``(3, 3)`` covariance of ``(x, y, theta)`` of ``ref_T_cur`` (m^2, m rad, rad^2).
+        Infinite entries where the scans do not constrain a direction (fewer than 3 inliers).
+    converged
+        True when the match converged with enough correspondences; False otherwise, with
+        ``reason`` saying why.
+    reason
+        ``"converged"``, ``"too_few_points"``, ``"too_few_correspondences"``,
+        ``"not_converged"`` (the iterations ran out), ``"singular"`` (no unique step) or
+        ``"poor_fit"`` (:func:`match_scans` found no hypothesis that fits).
+    iterations
+        PLICP iterations run (summed over hypotheses in :func:`match_scans`).
+    n_inliers
+        Correspondences kept at the solution.
+    inlier_fraction
+        ``n_inliers`` over the current scan's valid points.
+    rms_error
+        Root mean square point-to-line distance of the inliers, metres.
+    initial_guess
+        The ``ref_T_cur`` the match started from.
+    close_fraction
+        Fraction of the current scan's valid points within ``close_tolerance`` of a
+        reference segment at the solution (the consensus).
+    hypotheses
+        How many starting points were tried (1 for :func:`plicp`).
+    """
+
+    ref_T_cur: Pose2
+    covariance: NDArray[np.float64]
+    converged: bool
+    reason: str
+    iterations: int
+    n_inliers: int
+    inlier_fraction: float
+    rms_error: float
+    initial_guess: Pose2
+    close_fraction: float = 0.0
+    hypotheses: int = field(default=1)
+
+    def raise_if_failed(self) -> "ScanMatchResult":
+        """Return ``self``; raise :class:`~seeknav.laser.errors.ScanMatchFailed` if it failed."""
+        if not self.converged:
+            raise ScanMatchFailed(self.reason, f"{self.n_inliers} inliers, rms {self.rms_error:.3f} m "
+                                  f"after {self.iterations} iterations", result=self)
+        return self
+
+    def weak_direction(self) -> NDArray[np.float64]:
+        """The unit ``(x, y)`` direction of the largest translation variance (corridor axis)."""
+        vals, vecs = np.linalg.eigh(np.nan_to_num(self.covariance[:2, :2], posinf=1e300))
+        return vecs[:, int(np.argmax(vals))]
+
+
+# --------------------------------------------------------------------------- numba kernels
+@numba.njit(cache=True)
+def _angle_limit(best, rho):  # pragma: no cover - jit
+    """Largest bearing difference at which a reading can still be closer than ``sqrt(best)``."""
+    d = math.sqrt(best)
+    if d >= rho:
+        return np.inf
+    return math.asin(d / rho)
+
+
+@numba.njit(cache=True)
+def _nearest(px, py, ref_x, ref_y, ref_valid, angle_min, inc, max_d2):  # pragma: no cover - jit
+    """Closest valid reference reading to ``(px, py)`` within ``sqrt(max_d2)``: ``(index, d^2)``.
+
+    Walks the beams outwards from the point's bearing; a reading at bearing difference
+    ``dphi`` is at least ``|p| sin(dphi)`` away, so a side stops once ``dphi`` passes the
+    angle at which that bound exceeds the best distance found (exact, not approximate).
+    """
+    n = ref_x.size
+    rho = math.sqrt(px * px + py * py)
+    phi = math.atan2(py, px)
+    k0 = int(round((phi - angle_min) / inc))
+    if k0 < 0:
+        k0 = 0
+    elif k0 > n - 1:
+        k0 = n - 1
+    best = max_d2
+    bj = -1
+    lim = _angle_limit(best, rho)
+    two_pi = 2.0 * math.pi
+    for direction in (1, -1):
+        k = k0 if direction == 1 else k0 - 1
+        while 0 <= k < n:
+            dphi = abs(angle_min + k * inc - phi)
+            if dphi > math.pi:
+                dphi = two_pi - dphi if dphi < two_pi else dphi % two_pi
+            if dphi > lim:
+                break
+            if ref_valid[k]:
+                dx = ref_x[k] - px
+                dy = ref_y[k] - py
+                d2 = dx * dx + dy * dy
+                if d2 < best:
+                    best = d2
+                    bj = k
+                    lim = _angle_limit(best, rho)
+            k += direction
+    return bj, best
+
+
+@numba.njit(cache=True)
+def _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc, max_d2,
+                gap_min, gap_beams, px_out, py_out, nx_out, ny_out, e_out, d_out):  # pragma: no cover - jit
+    """Fill the correspondence buffers for the estimate ``(tx, ty, th)``; return their count."""
+    c = math.cos(th)
+    s = math.sin(th)
+    n = ref_x.size
+    count = 0
+    ainc = abs(inc)
+    for i in range(cur_x.size):
+        px = c * cur_x[i] - s * cur_y[i] + tx
+        py = s * cur_x[i] + c * cur_y[i] + ty
+        j, d2 = _nearest(px, py, ref_x, ref_y, ref_valid, angle_min, inc, max_d2)
+        if j < 0:
+            continue
+        j2 = -1
+        best2 = np.inf
+        for cand in (j - 1, j + 1):
+            if 0 <= cand < n and ref_valid[cand]:
+                dx = ref_x[cand] - px
+                dy = ref_y[cand] - py
+                dd = dx * dx + dy * dy
+                if dd < best2:
+                    best2 = dd
+                    j2 = cand
+        if j2 < 0:
+            continue
+        ex = ref_x[j2] - ref_x[j]
+        ey = ref_y[j2] - ref_y[j]
+        seg = math.sqrt(ex * ex + ey * ey)
+        gap = max(gap_min, gap_beams * ref_r[j] * ainc)
+        if seg <= 1e-12 or seg > gap:
+            continue
+        nx = -ey / seg
+        ny = ex / seg
+        e = nx * (px - ref_x[j]) + ny * (py - ref_y[j])
+        px_out[count] = px
+        py_out[count] = py
+        nx_out[count] = nx
+        ny_out[count] = ny
+        e_out[count] = e
+        d_out[count] = abs(e)
+        count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, floor):  # pragma: no cover - jit
+    srt = np.sort(d[:count])
+    k = int(adaptive_order * (count - 1))
+    thr = adaptive_mult * srt[k]
+    kt = int(trim_fraction * count) - 1
+    if kt < 0:
+        kt = 0
+    if srt[kt] < thr:
+        thr = srt[kt]
+    # distances below the floor are never outliers (noise-free data would otherwise be trimmed)
+    return max(thr, floor)
+
+
+@numba.njit(cache=True)
+def _censi_step(px, py, nx, ny, e, d, count, thr, reg):  # pragma: no cover - jit
+    """The exact minimizer of the point-to-line cost (Censi 2008) for points already moved.
+
+    Returns ``(ok, dtx, dty, dth, kept)``: the correction to apply before the estimate.
+    """
+    M = np.zeros((4, 4))
+    g = np.zeros(4)
+    kept = 0
+    for i in range(count):
+        if d[i] > thr:
+            continue
+        kept += 1
+        # C = n n^T; M_i = [[1, 0, qx, -qy], [0, 1, qy, qx]]; the line point is p - e n.
+        a, b = nx[i], ny[i]
+        qx, qy = px[i], py[i]
+        lx = qx - e[i] * a
+        ly = qy - e[i] * b
+        # row vector of n^T M_i
+        r0 = a
+        r1 = b
+        r2 = a * qx + b * qy
+        r3 = -a * qy + b * qx
+        rr = (r0, r1, r2, r3)
+        nl = a * lx + b * ly
+        for u in range(4):
+            g[u] += -2.0 * rr[u] * nl
+            for v in range(4):
+                M[u, v] += rr[u] * rr[v]
+    if kept < 3:
+        return False, 0.0, 0.0, 0.0, kept
+    M[0, 0] += reg
+    M[1, 1] += reg
+    A00, A01, A11 = M[0, 0], M[0, 1], M[1, 1]
+    detA = A00 * A11 - A01 * A01
+    if not detA > 1e-18:
+        return False, 0.0, 0.0, 0.0, kept
+    i00 = A11 / detA
+    i01 = -A01 / detA
+    i11 = A00 / detA
+    # B = M[0:2, 2:4], D = M[2:4, 2:4]
+    B00, B01, B10, B11 = M[0, 2], M[0, 3], M[1, 2], M[1, 3]
+    # AiB = A^{-1} B
+    AiB00 = i00 * B00 + i01 * B10
+    AiB01 = i00 * B01 + i01 * B11
+    AiB10 = i01 * B00 + i11 * B10
+    AiB11 = i01 * B01 + i11 * B11
+    S00 = M[2, 2] - (B00 * AiB00 + B10 * AiB10)
+    S01 = M[2, 3] - (B00 * AiB01 + B10 * AiB11)
+    S11 = M[3, 3] - (B01 * AiB01 + B11 * AiB11)
+    Aig0 = i00 * g[0] + i01 * g[1]
+    Aig1 = i01 * g[0] + i11 * g[1]
+    h1 = g[2] - (B00 * Aig0 + B10 * Aig1)
+    h2 = g[3] - (B01 * Aig0 + B11 * Aig1)
+    p1 = S00 + S11
+    p0 = S00 * S11 - S01 * S01
+    k1 = S11 * h1 - S01 * h2
+    k2 = S00 * h2 - S01 * h1
+    hh = h1 * h1 + h2 * h2
+    kh = k1 * h1 + k2 * h2
+    kk = k1 * k1 + k2 * k2
+    # 4 det(S + lam I)^2 = |adj(S + lam I) h|^2, a quartic in lam (Censi 2008, eq. 22). Its
+    # largest real root is the one root above -sigma_min(S), and no larger than
+    # -sigma_min + |h| / 2: a safeguarded Newton iteration on that bracket finds it.
+    c4 = 4.0
+    c3 = 8.0 * p1
+    c2 = 4.0 * (p1 * p1 + 2.0 * p0) - hh
+    c1 = 8.0 * p1 * p0 - 2.0 * kh
+    c0 = 4.0 * p0 * p0 - kk
+    sig_min = 0.5 * p1 - math.sqrt(0.25 * (S00 - S11) ** 2 + S01 * S01)
+    lo = -sig_min
+    hi = -sig_min + 0.5 * math.sqrt(hh) + 1e-12 * (1.0 + abs(sig_min))
+    lam = hi
+    for _ in range(100):
+        q = (((c4 * lam + c3) * lam + c2) * lam + c1) * lam + c0
+        if q > 0:
+            hi = lam
+        else:
+            lo = lam
+        dq = ((4.0 * c4 * lam + 3.0 * c3) * lam + 2.0 * c2) * lam + c1
+        nxt = lam - q / dq if dq != 0 else 0.5 * (lo + hi)
+        if not (lo < nxt < hi):
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - lam) <= 1e-12 * (1.0 + abs(lam)):
+            lam = nxt
+            break
+        lam = nxt
+    det_l = (S00 + lam) * (S11 + lam) - S01 * S01
+    y0 = -(k1 + lam * h1)
+    y1 = -(k2 + lam * h2)
+    if det_l < 0:
+        y0 = -y0
+        y1 = -y1
+    norm = math.sqrt(y0 * y0 + y1 * y1)
+    if not norm > 0 or not math.isfinite(norm):
+        return False, 0.0, 0.0, 0.0, kept
+    cth = y0 / norm
+    sth = y1 / norm
+    # t = -A^{-1} (B y + g1 / 2)
+    by0 = B00 * cth + B01 * sth + 0.5 * g[0]
+    by1 = B10 * cth + B11 * sth + 0.5 * g[1]
+    dtx = -(i00 * by0 + i01 * by1)
+    dty = -(i01 * by0 + i11 * by1)
+    return True, dtx, dty, math.atan2(sth, cth), kept
+
+
+@numba.njit(cache=True)
+def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, tx, ty, th,
+                  max_iter, max_dist, trim_fraction, adaptive_order, adaptive_mult, eps_xy, eps_th,
+                  min_corr, gap_min, gap_beams, close_tol):  # pragma: no cover - jit
+    m = cur_x.size
+    px = np.empty(m)
+    py = np.empty(m)
+    nx = np.empty(m)
+    ny = np.empty(m)
+    e = np.empty(m)
+    d = np.empty(m)
+    max_d2 = max_dist * max_dist
+    status = 0
+    it = 0
+    while it < max_iter:
+        it += 1
+        count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
+                            max_d2, gap_min, gap_beams, px, py, nx, ny, e, d)
+        if count < min_corr:
+            status = 2
+            break
+        thr = _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, 0.5 * close_tol)
+        ok, dtx, dty, dth, kept = _censi_step(px, py, nx, ny, e, d, count, thr, 1e-6 * count)
+        if not ok:
+            status = 3
+            break
+        c = math.cos(dth)
+        s = math.sin(dth)
+        ntx = c * tx - s * ty + dtx
+        nty = s * tx + c * ty + dty
+        tx = ntx
+        ty = nty
+        th = th + dth
+        if abs(dtx) < eps_xy and abs(dty) < eps_xy and abs(dth) < eps_th:
+            status = 1
+            break
+    # quality and Hessian at the solution (a converged step moved the points by < epsilon:
+    # its correspondences serve)
+    H = np.zeros((3, 3))
+    sse = 0.0
+    kept = 0
+    if status != 1:
+        count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
+                            max_d2, gap_min, gap_beams, px, py, nx, ny, e, d)
+    n_close = 0
+    if count >= 3:
+        thr = _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, 0.5 * close_tol)
+        for i in range(count):
+            if d[i] <= close_tol:
+                n_close += 1
+            if d[i] > thr:
+                continue
+            kept += 1
+            j0 = nx[i]
+            j1 = ny[i]
+            j2 = nx[i] * (-(py[i] - ty)) + ny[i] * (px[i] - tx)
+            jj = (j0, j1, j2)
+            for u in range(3):
+                for v in range(3):
+                    H[u, v] += jj[u] * jj[v]
+            sse += e[i] * e[i]
+    return tx, ty, th, status, it, kept, sse, H, n_close
+
+
+# --------------------------------------------------------------------------- python API
+def _arrays(scan: LaserScan) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    pts, mask = scan.points_with_mask()
+    r = np.where(mask, scan.ranges, 0.0)
+    return np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]), r, mask
+
+
+def _covariance(H: np.ndarray, sse: float, kept: int, sigma_floor: float) -> np.ndarray:
+    if kept < 4:
+        return np.full((3, 3), np.inf)
+    sigma2 = max(sse / (kept - 3), sigma_floor**2)
+    vals, vecs = np.linalg.eigh(H)
+    floor = 1e-12 * max(float(vals.max()), 1.0)
+    inv_vals = 1.0 / np.maximum(vals, floor)
+    return sigma2 * (vecs * inv_vals) @ vecs.T
+
+
+def _failed(reason: str, guess: Pose2, iterations: int = 0) -> ScanMatchResult:
+    return ScanMatchResult(
+        ref_T_cur=guess, covariance=np.full((3, 3), np.inf), converged=False, reason=reason,
+        iterations=iterations, n_inliers=0, inlier_fraction=0.0, rms_error=math.inf, initial_guess=guess,
+    )
+
+
+class _Prepared:
+    """The arrays of a reference / current scan pair that every PLICP run on them shares."""
+
+    __slots__ = ("ref", "cur_x", "cur_y", "n_ref", "n_cur", "angle_min", "inc")
+
+    def __init__(self, ref: LaserScan, cur: LaserScan) -> None:
+        self.ref = _arrays(ref)
+        cur_pts = cur.points()
+        self.cur_x = np.ascontiguousarray(cur_pts[:, 0])
+        self.cur_y = np.ascontiguousarray(cur_pts[:, 1])
+        self.n_ref = int(self.ref[3].sum())
+        self.n_cur = int(cur_pts.shape[0])
+        self.angle_min = float(ref.angle_min)
+        self.inc = float(ref.angle_increment)
+
+
+def _run(prep: _Prepared, guess: Pose2, o: PLICPOptions) -> ScanMatchResult:
+    ref_x, ref_y, ref_r, ref_valid = prep.ref
+    min_corr = max(o.min_points, int(math.ceil(o.min_correspondence_fraction * prep.n_cur)))
+    tx, ty, th, status, it, kept, sse, H, n_close = _plicp_kernel(
+        ref_x, ref_y, ref_r, ref_valid, prep.angle_min, prep.inc, prep.cur_x, prep.cur_y,
+        guess.x, guess.y, guess.theta, o.max_iterations, o.max_correspondence_dist, o.trim_fraction,
+        o.adaptive_order, o.adaptive_mult, o.epsilon_xy, o.epsilon_theta, min_corr,
+        o.max_neighbor_gap, o.neighbor_gap_beams, o.close_tolerance,
+    )
+    reason = _STATUS[int(status)]
+    if status == 1 and kept < min_corr:
+        reason = "too_few_correspondences"
+    return ScanMatchResult(
+        ref_T_cur=Pose2(tx, ty, th),
+        covariance=_covariance(H, sse, kept, o.sigma_floor),
+        converged=reason == "converged",
+        reason=reason,
+        iterations=int(it),
+        n_inliers=int(kept),
+        inlier_fraction=kept / max(prep.n_cur, 1),
+        rms_error=math.sqrt(sse / kept) if kept else math.inf,
+        initial_guess=guess,
+        close_fraction=n_close / max(prep.n_cur, 1),
+    )
+
+
+def plicp(
+    ref: LaserScan,
+    cur: LaserScan,
+    *,
+    initial_guess: Pose2 | None = None,
+    options: PLICPOptions = DEFAULT_OPTIONS,
+) -> ScanMatchResult:
+    """Align ``cur`` to ``ref`` by point-to-line ICP (Censi 2008), from ``initial_guess``.
+
+    Parameters
+    ----------
+    ref, cur
+        The reference and current scans, each in its own ``laser`` frame. Invalid readings
+        (NaN, inf, 0, out of range; see :meth:`LaserScan.valid_mask`) are ignored.
+    initial_guess
+        ``ref_T_cur`` to start from (identity by default), e.g. from wheel odometry.
+    options
+        :class:`PLICPOptions`.
+
+    Returns
+    -------
+    ScanMatchResult
+        ``ref_T_cur`` and its ``(3, 3)`` covariance; ``converged`` is False (with a
+        ``reason``) when either scan has fewer than ``options.min_points`` valid readings,
+        correspondences run short, or the iterations run out.
+
+    References
+    ----------
+    A. Censi, "An ICP variant using a point-to-line metric", ICRA 2008.
+
+    Examples
+    --------
+    >>> from seeknav.sensors.laser import HOKUYO_URG04LX
+    >>> a = np.linspace(-2.0, 2.0, 682)
+    >>> room = np.minimum(np.abs(2.0 / np.cos(a)), np.abs(1.5 / np.sin(a)))  # a 4 m x 3 m box
+    >>> ref = HOKUYO_URG04LX.scan(room)
+    >>> res = plicp(ref, ref, initial_guess=Pose2(0.05, -0.03, 0.02))
+    >>> res.converged, res.ref_T_cur.is_close(Pose2.identity(), atol=1e-4)
+    (True, True)
+    """
+    guess = Pose2.identity() if initial_guess is None else initial_guess
+    prep = _Prepared(ref, cur)
+    if prep.n_ref < options.min_points or prep.n_cur < options.min_points:
+        return _failed("too_few_points", guess)
+    return _run(prep, guess, options)
+
+
+# --------------------------------------------------------------------------- coarse search
+@numba.njit(cache=True)
+def _score_grid(field, origin_x, origin_y, res, cur_x, cur_y, gx, gy, gth, step):  # pragma: no cover - jit
+    """Score of every (theta, x, y) cell: sum over points of the lookup field (higher = better)."""
+    nr, nc = field.shape
+    out = np.zeros((gth.size, gx.size, gy.size))
+    for a in range(gth.size):
+        c = math.cos(gth[a])
+        s = math.sin(gth[a])
+        for i in range(0, cur_x.size, step):
+            rx = c * cur_x[i] - s * cur_y[i]
+            ry = s * cur_x[i] + c * cur_y[i]
+            for b in range(gx.size):
+                col = int((rx + gx[b] - origin_x) / res)
+                if col < 0 or col >= nc:
+                    continue
+                for k in range(gy.size):
+                    row = int((ry + gy[k] - origin_y) / res)
+                    if 0 <= row < nr:
+                        out[a, b, k] += field[row, col]
+    return out
+
+
+@numba.njit(cache=True)
+def _lookup_field(ref_x, ref_y, ref_valid, origin_x, origin_y, res, nr, nc, radius_cells):  # pragma: no cover
+    """A max-filtered Gaussian-ish likelihood around the reference points (Olson 2009)."""
+    field = np.zeros((nr, nc))
+    sigma2 = (0.5 * radius_cells) ** 2 + 1e-9
+    for i in range(ref_x.size):
+        if not ref_valid[i]:
+            continue
+        c0 = int((ref_x[i] - origin_x) / res)
+        r0 = int((ref_y[i] - origin_y) / res)
+        for dr in range(-radius_cells, radius_cells + 1):
+            r = r0 + dr
+            if r < 0 or r >= nr:
+                continue
+            for dc in range(-radius_cells, radius_cells + 1):
+                c = c0 + dc
+                if c < 0 or c >= nc:
+                    continue
+                v = math.exp(-0.5 * (dr * dr + dc * dc) / sigma2)
+                if v > field[r, c]:
+                    field[r, c] = v
+    return field
+
+
+def _good(res: ScanMatchResult, *, min_close_fraction: float, max_rms: float) -> bool:
+    return res.converged and res.close_fraction >= min_close_fraction and res.rms_error <= max_rms
+
+
+def _quality(res: ScanMatchResult) -> float:
+    """Higher is better: the consensus (points close to a reference segment)."""
+    if not math.isfinite(res.rms_error):
+        return -math.inf
+    return res.close_fraction + (0.0 if res.converged else -1.0)
+
+
+def match_scans(
+    ref: LaserScan,
+    cur: LaserScan,
+    *,
+    initial_guess: Pose2 | None = None,
+    options: PLICPOptions = DEFAULT_OPTIONS,
+    search_xy: float = 0.4,
+    search_theta: float = math.radians(20.0),
+    search_resolution: float = 0.1,
+    search_theta_step: float = math.radians(2.0),
+    hypotheses: int = 3,
+    accept_close_fraction: float = 0.8,
+    min_close_fraction: float = 0.3,
+    max_rms: float = 0.05,
+) -> ScanMatchResult:
+    """PLICP from ``initial_guess``, with a coarse correlative search when that does not fit.
+
+    PLICP is run from the guess first. If it does not converge to a clearly good fit (at
+    least ``accept_close_fraction`` of the current points within
+    ``options.close_tolerance`` of a reference segment, an rms point-to-line error at most
+    ``max_rms``), a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
+    radians of the guess is scored on a likelihood lookup of the reference scan (Olson 2009),
+    and PLICP is refined from the ``hypotheses`` best-scoring, well-separated cells. The fit
+    with the largest consensus (``close_fraction``) wins; it counts as converged when its
+    consensus is at least ``min_close_fraction`` (key scans far apart overlap little, so this
+    is much lower than the acceptance level).
+
+    Parameters
+    ----------
+    ref, cur
+        Reference and current scans (``laser`` frames).
+    initial_guess
+        ``ref_T_cur`` to start from (identity by default).
+    options
+        :class:`PLICPOptions` for every PLICP run.
+    search_xy, search_theta
+        Half-widths of the coarse search window, metres and radians.
+    search_resolution, search_theta_step
+        Grid steps of the coarse search, metres and radians.
+    hypotheses
+        How many coarse cells are refined by PLICP.
+    accept_close_fraction
+        Consensus at which the first PLICP result is taken without a search.
+    min_close_fraction, max_rms
+        Consensus and rms error below which the best fit is a failure (``"poor_fit"``).
+
+    Returns
+    -------
+    ScanMatchResult
+        The best fit; ``converged`` is False with ``reason="poor_fit"`` when no hypothesis fits
+        well, or with the first run's reason when the scans have too few points.
+
+    References
+    ----------
+    A. Censi, "An ICP variant using a point-to-line metric", ICRA 2008.
+    E. Olson, "Real-time correlative scan matching", ICRA 2009.
+    """
+    guess = Pose2.identity() if initial_guess is None else initial_guess
+    prep = _Prepared(ref, cur)
+    if prep.n_ref < options.min_points or prep.n_cur < options.min_points:
+        return _failed("too_few_points", guess)
+    first = _run(prep, guess, options)
+    if _good(first, min_close_fraction=accept_close_fraction, max_rms=max_rms):
+        return first
+    best = first
+    total_iterations = first.iterations
+    seeds = _coarse_seeds(prep, guess, search_xy=search_xy, search_theta=search_theta,
+                          resolution=search_resolution, theta_step=search_theta_step, count=hypotheses)
+    for seed in seeds:
+        res = _run(prep, seed, options)
+        total_iterations += res.iterations
+        if _quality(res) > _quality(best):
+            best = res
+    ok = _good(best, min_close_fraction=min_close_fraction, max_rms=max_rms)
+    return ScanMatchResult(
+        ref_T_cur=best.ref_T_cur, covariance=best.covariance, converged=ok,
+        reason="converged" if ok else ("poor_fit" if best.converged else best.reason),
+        iterations=total_iterations, n_inliers=best.n_inliers, inlier_fraction=best.inlier_fraction,
+        rms_error=best.rms_error, initial_guess=guess, hypotheses=1 + len(seeds),
+    )
+
+
+def _coarse_seeds(prep: _Prepared, guess: Pose2, *, search_xy: float, search_theta: float,
+                  resolution: float, theta_step: float, count: int) -> list[Pose2]:
+    ref_x, ref_y, _, ref_valid = prep.ref
+    vx, vy = ref_x[ref_valid], ref_y[ref_valid]
+    margin = search_xy + 4 * resolution
+    # the current points moved by the guess's rotation; only points near the reference matter
+    ox, oy = float(vx.min()) - margin, float(vy.min()) - margin
+    nc = int((vx.max() - ox + margin) / resolution) + 1
+    nr = int((vy.max() - oy + margin) / resolution) + 1
+    if nr * nc > 4_000_000:  # a huge scan extent: coarsen the grid
+        resolution *= math.sqrt(nr * nc / 4_000_000)
+        nc = int((vx.max() - ox + margin) / resolution) + 1
+        nr = int((vy.max() - oy + margin) / resolution) + 1
+    field = _lookup_field(ref_x, ref_y, ref_valid, ox, oy, resolution, nr, nc, 2)
+    gth = guess.theta + np.arange(-search_theta, search_theta + 1e-12, theta_step)
+    steps = np.arange(-search_xy, search_xy + 1e-12, resolution)
+    gx = guess.x + steps
+    gy = guess.y + steps
+    step = max(1, prep.n_cur // 90)
+    scores = _score_grid(field, ox, oy, resolution, prep.cur_x, prep.cur_y, gx, gy, gth, step)
+    order = np.argsort(scores, axis=None)[::-1]
+    seeds: list[Pose2] = []
+    for flat in order[: 2000]:
+        a, b, k = np.unravel_index(flat, scores.shape)
+        cand = Pose2(gx[b], gy[k], gth[a])
+        if all(cand.distance_to(s) > 2.5 * resolution or abs(wrap_angle(cand.theta - s.theta)) > 3 * theta_step
+               for s in seeds):
+            seeds.append(cand)
+            if len(seeds) >= count:
+                break
+    return seeds

@@ -1,0 +1,152 @@
+"""PLICP: a known transform between a real scan and its re-cast copy, corridors, failures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from seeknav.geometry import Pose2, wrap_angle
+from seeknav.laser import ScanMatchFailed, match_scans, plicp
+from seeknav.laser.odometry import LaserOdometry, relative_errors
+from seeknav.sensors.laser import HOKUYO_URG04LX, LaserScan
+from seeknav.sim.raycast import cast_rays
+
+
+def polyline_segments(points: np.ndarray, max_gap: float = 0.3) -> np.ndarray:
+    """The surfaces of a scan: segments between consecutive points closer than ``max_gap``."""
+    a, b = points[:-1], points[1:]
+    keep = np.hypot(*(b - a).T) < max_gap
+    return np.hstack([a[keep], b[keep]])
+
+
+def recast(scan: LaserScan, segments: np.ndarray, ref_T_cur: Pose2) -> LaserScan:
+    r, _ = cast_rays((ref_T_cur.x, ref_T_cur.y), ref_T_cur.theta, angle_min=scan.angle_min,
+                     angle_increment=scan.angle_increment, n_rays=len(scan), segments=segments)
+    return scan.with_ranges(np.where(np.isfinite(r) & (r < scan.range_max), r, np.inf))
+
+
+@pytest.fixture(scope="module")
+def intel_scan(data_dir):
+    from seeknav.io.carmen import read_carmen
+
+    for i, rec in enumerate(read_carmen(data_dir / "laser" / "radish_corrected" / "intel-corrected.log.gz")):
+        if i == 120:
+            return rec.scan
+    raise AssertionError("the Intel log is shorter than expected")
+
+
+def corridor_scan(pose: Pose2, *, length: float = 60.0, half_width: float = 1.0) -> LaserScan:
+    walls = np.array([[-length / 2, half_width, length / 2, half_width],
+                      [-length / 2, -half_width, length / 2, -half_width]])
+    spec = HOKUYO_URG04LX
+    r, _ = cast_rays((pose.x, pose.y), pose.theta, angle_min=spec.angle_min,
+                     angle_increment=spec.angle_increment, n_rays=spec.n_beams, segments=walls)
+    return spec.scan(np.where(r < spec.range_max, r, np.inf))
+
+
+@pytest.mark.parametrize("truth", [Pose2(0.15, -0.10, math.radians(4.0)), Pose2(-0.25, 0.2, math.radians(-9.0))])
+def test_recovers_known_transform_of_a_real_scan(intel_scan, truth):
+    segments = polyline_segments(intel_scan.points())
+    cur = recast(intel_scan, segments, truth)
+    assert cur.valid_mask().sum() > 50
+    res = plicp(intel_scan, cur, initial_guess=Pose2.identity())
+    assert res.converged, res.reason
+    e = truth.between(res.ref_T_cur)
+    assert math.hypot(e.x, e.y) < 0.01 and abs(e.theta) < math.radians(0.2)
+    assert res.rms_error < 0.01 and res.inlier_fraction > 0.8
+    # the covariance is a proper, small covariance
+    assert np.all(np.linalg.eigvalsh(res.covariance) > 0) and res.covariance[0, 0] < 1e-3
+
+
+def test_coarse_search_recovers_from_a_large_initial_error(intel_scan):
+    truth = Pose2(0.2, 0.1, math.radians(6.0))
+    cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
+    guess = truth @ Pose2(0.25, -0.15, math.radians(14.0))
+    res = match_scans(intel_scan, cur, initial_guess=guess)
+    e = truth.between(res.ref_T_cur)
+    assert res.converged and math.hypot(e.x, e.y) < 0.02 and abs(e.theta) < math.radians(0.5)
+
+
+def test_corridor_reports_the_weak_direction_in_its_covariance():
+    ref = corridor_scan(Pose2.identity())
+    truth = Pose2(0.4, 0.05, math.radians(2.0))
+    cur = corridor_scan(truth)
+    res = plicp(ref, cur, initial_guess=Pose2(0.1, 0.0, 0.0))
+    assert res.converged
+    # across the corridor and in heading the walls pin the pose down ...
+    assert abs(res.ref_T_cur.y - truth.y) < 0.005 and abs(wrap_angle(res.ref_T_cur.theta - truth.theta)) < 1e-3
+    # ... along it they do not: the x variance dwarfs the y variance, and the weak axis is x
+    cov = res.covariance
+    assert cov[0, 0] > 1e3 * cov[1, 1]
+    assert abs(res.weak_direction()[0]) > 0.99
+
+
+def test_invalid_readings_are_ignored(intel_scan):
+    truth = Pose2(0.1, 0.05, math.radians(3.0))
+    cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
+    r = cur.ranges.copy()
+    r[::9] = np.nan
+    r[1::9] = -1.0
+    r[2::9] = 0.0
+    r[3::9] = np.inf
+    res = plicp(intel_scan, cur.with_ranges(r))
+    e = truth.between(res.ref_T_cur)
+    assert res.converged and math.hypot(e.x, e.y) < 0.01
+
+
+def test_too_few_valid_points_is_a_typed_failure():
+    spec = HOKUYO_URG04LX
+    good = corridor_scan(Pose2.identity())
+    r = np.full(spec.n_beams, np.nan)
+    r[:9] = 1.0  # nine valid readings: fewer than ten
+    sparse = spec.scan(r)
+    for fn in (plicp, match_scans):
+        res = fn(good, sparse)
+        assert not res.converged and res.reason == "too_few_points"
+        with pytest.raises(ScanMatchFailed) as info:
+            res.raise_if_failed()
+        assert info.value.reason == "too_few_points" and info.value.result is res
+
+
+def test_no_overlap_does_not_report_convergence():
+    ref = corridor_scan(Pose2.identity())
+    # a scan of a wall far from anything in the reference
+    spec = HOKUYO_URG04LX
+    r, _ = cast_rays((0.0, 0.0), 0.0, angle_min=spec.angle_min, angle_increment=spec.angle_increment,
+                     n_rays=spec.n_beams, segments=np.array([[3.5, -3.0, 3.5, 3.0]]))
+    cur = spec.scan(np.where(r < spec.range_max, r, np.inf))
+    res = match_scans(ref, cur, initial_guess=Pose2(0.0, 0.0, 0.0))
+    assert not res.converged
+
+
+def test_inputs_are_not_changed(intel_scan):
+    before = intel_scan.ranges.copy()
+    plicp(intel_scan, intel_scan)
+    assert np.array_equal(before, intel_scan.ranges, equal_nan=True)
+
+
+def test_laser_odometry_beats_corrupted_wheel_odometry(data_dir):
+    """The issue's target: the local relative error below half that of corrupted wheel odometry."""
+    from seeknav.io.carmen import read_carmen
+
+    recs = []
+    for rec in read_carmen(data_dir / "laser" / "radish_corrected" / "intel-corrected.log.gz"):
+        recs.append(rec)
+        if len(recs) == 60:
+            break
+    rng = np.random.default_rng(11)
+    ref = [r.logged_pose for r in recs]
+    wheel = [ref[0]]
+    for a, b in zip(recs[:-1], recs[1:]):
+        inc = a.odometry.odom_T_base.between(b.odometry.odom_T_base)
+        s = 1.0 + rng.normal(0, 0.1)
+        th = inc.theta * (1 + rng.normal(0, 0.1)) + math.radians(rng.normal(0, 0.5))
+        wheel.append(wheel[-1] @ Pose2(inc.x * s, inc.y * s, th))
+    odo = LaserOdometry(base_T_laser=recs[0].base_T_laser, start=ref[0])
+    laser = [odo.update(r.scan, w).odom_T_base for r, w in zip(recs, wheel)]
+    lt, lr = relative_errors(laser, ref)
+    wt, wr = relative_errors(wheel, ref)
+    assert np.mean(lt) < 0.5 * np.mean(wt) and np.mean(lr) < 0.5 * np.mean(wr)
+    assert odo.failures <= 3
