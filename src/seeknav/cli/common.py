@@ -18,9 +18,11 @@ def describe(doc: str | None) -> str:
 
 
 def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:
+    """``--seed``: with ``default=None`` the seed defaults to the scenario's own."""
+    what = "the scenario's own seed" if default is None else str(default)
     parser.add_argument(
         "--seed", type=int, default=default,
-        help="seed of the run's random generator (default: the scenario's own seed); the same seed gives the same run",
+        help=f"seed of the run's random generator (default: {what}); the same seed gives the same result",
     )
 
 
