@@ -1,0 +1,265 @@
+"""Where a recognized object is: its bearing from the camera, its range from the laser.
+
+The camera tells *which* object it sees and in which direction, the laser tells *how far*: the
+humanoid paper's "position information provided by laser". :func:`locate_target` takes the
+outline of a recognized object (four pixel corners, as a homography-based recognizer gives them),
+the camera and a laser scan taken at the same instant, and returns a range-bearing observation of
+the object's centre in ``base_link`` with its covariance, ready for :class:`~seeknav.slam.ekf.EkfSlam`.
+
+The module sits in :mod:`seeknav.slam` because it makes the landmark observations the SLAM filter
+consumes; it is independent of :mod:`seeknav.vision` (it needs an outline, not a recognizer), so the
+recognizer, a log replay or a test can feed it.
+
+Method
+------
+1. The outline's centre is the intersection of its diagonals, the image of the centre of a planar
+   rectangle under any perspective (Hartley and Zisserman, 2nd ed., 2.3: incidence is preserved by a
+   homography); the mean of the corners is not.
+2. The bearing of that pixel through :meth:`PinholeCamera.bearing` is the direction of the object
+   from the *camera's optical centre* (``camera.mount``), in ``base_link``; the corners' bearings give
+   the outline's angular span.
+3. Every valid beam of the scan (:meth:`LaserScan.valid_mask`: NaN, inf, zero and out-of-range
+   readings are dropped) is moved into ``base_link`` through ``base_T_laser`` and seen from the camera
+   centre; the beams whose end points fall inside the central ``span_fraction`` of the span,
+   symmetric about the centre bearing, hit the object. Mounting offsets (parallax between laser and
+   camera) are handled exactly.
+4. The depth of the object along the centre ray is the median of those end points' projections on
+   the ray (robust to beams that pass beside the object), and the object's centre is the point at
+   that depth on the ray; it is returned as range and bearing from the ``base_link`` origin.
+
+Covariance: in ray coordinates the depth variance is ``pi / (2 n) * s^2 + range_bias_sigma^2``, the
+variance of the median of ``n`` samples of spread ``s = max(range_sigma, 1.4826 MAD)``, and the ray
+direction's variance is ``(pixel_sigma * d bearing / d u)^2``; both are carried into ``(range,
+bearing)`` from the ``base_link`` origin by the Jacobian of that change of origin.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from seeknav.errors import BadInput
+from seeknav.geometry import Pose2, wrap_angle
+from seeknav.sensors.camera import PinholeCamera
+from seeknav.sensors.laser import LaserScan
+from seeknav.slam.errors import TargetNotLocalized
+from seeknav.slam.observation import RangeBearing
+
+__all__ = ["LocatedTarget", "locate_target", "outline_centre"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class LocatedTarget:
+    """A recognized object located by camera and laser.
+
+    Attributes
+    ----------
+    observation
+        Range and bearing of the object's centre from the ``base_link`` origin, with covariance
+        and the object's label.
+    centre_pixel
+        ``(2,)`` the outline's centre ``(u, v)``, pixels.
+    camera_bearing
+        Bearing of the centre ray from the camera's optical centre, in ``base_link``, radians.
+    span
+        ``(lo, hi)`` bearings of the outline's extreme corners relative to ``camera_bearing``, radians.
+    depth
+        Distance from the camera's optical centre to the object along the centre ray, metres.
+    beams
+        ``(n,)`` indices of the scan's beams that were used.
+    depth_spread
+        1.4826 times the median absolute deviation of the beams' depths, metres.
+    """
+
+    observation: RangeBearing
+    centre_pixel: NDArray[np.float64]
+    camera_bearing: float
+    span: tuple[float, float]
+    depth: float
+    beams: NDArray[np.int64]
+    depth_spread: float
+
+    @property
+    def point(self) -> NDArray[np.float64]:
+        """``(2,)`` the object's centre in ``base_link``, metres."""
+        return self.observation.point()
+
+
+def outline_centre(outline: ArrayLike) -> NDArray[np.float64]:
+    """The centre of a quadrilateral outline: the intersection of its diagonals.
+
+    Parameters
+    ----------
+    outline
+        ``(4, 2)`` pixel corners in order around the quadrilateral (an OpenCV outline: top-left,
+        top-right, bottom-right, bottom-left).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        The centre, pixels. For a degenerate outline (parallel diagonals) the mean of the corners.
+
+    Examples
+    --------
+    >>> outline_centre([[0, 0], [4, 0], [4, 2], [0, 2]])
+    array([2., 1.])
+    """
+    q = _check_outline(outline)
+    p, r = q[0], q[2] - q[0]
+    s, t = q[1], q[3] - q[1]
+    denom = r[0] * t[1] - r[1] * t[0]
+    scale = max(float(np.ptp(q[:, 0])), float(np.ptp(q[:, 1])), 1e-12)
+    if abs(denom) < 1e-9 * scale * scale:
+        return q.mean(axis=0)
+    a = ((s[0] - p[0]) * t[1] - (s[1] - p[1]) * t[0]) / denom
+    return p + a * r
+
+
+def locate_target(
+    outline: ArrayLike,
+    camera: PinholeCamera,
+    scan: LaserScan,
+    *,
+    base_T_laser: Pose2 = Pose2(),
+    label: str | None = None,
+    span_fraction: float = 0.8,
+    range_sigma: float = 0.01,
+    range_bias_sigma: float = 0.0,
+    pixel_sigma: float = 2.0,
+    min_beams: int = 1,
+) -> LocatedTarget:
+    """Range and bearing of a recognized object from its outline and the laser scan.
+
+    Parameters
+    ----------
+    outline
+        ``(4, 2)`` pixel corners ``(u, v)`` of the object in the image of ``camera`` (a
+        ``CameraFrame``'s ``camera``), in order around the outline.
+    camera
+        The camera that saw it, with its mounting ``base_T_camera``.
+    scan
+        A laser scan taken at (nearly) the same instant, in the ``laser`` frame.
+    base_T_laser
+        Where the laser sits on the robot.
+    label
+        The object's identity (its recognized name), copied into the observation.
+    span_fraction
+        Fraction, in ``(0, 1]``, of the outline's angular half-width (on its narrower side) used
+        on each side of the centre ray: beams near the object's edges may pass beside it.
+    range_sigma
+        Standard deviation of one laser reading, metres (the URG-04LX: 0.01 m).
+    range_bias_sigma
+        Standard deviation of an error common to all beams (calibration, timing), metres.
+    pixel_sigma
+        Standard deviation of the outline centre, pixels.
+    min_beams
+        Fewest valid beams needed.
+
+    Returns
+    -------
+    LocatedTarget
+        The observation in ``base_link`` and how it was made.
+
+    Raises
+    ------
+    BadInput
+        For an outline that is not four finite corners, or bad options.
+    TargetNotLocalized
+        ``reason="outside_laser_fov"`` when no beam of the scan points into the span;
+        ``reason="no_valid_beam"`` when fewer than ``min_beams`` valid readings lie in it.
+
+    Examples
+    --------
+    A level camera and a laser, both at the base origin, and a wall 2 m ahead:
+
+    >>> from seeknav.sensors import PinholeCamera, CameraMount, HOKUYO_URG04LX
+    >>> cam = PinholeCamera.from_fov(640, 480, hfov_deg=60, mount=CameraMount(0, 0, 0.5))
+    >>> scan = HOKUYO_URG04LX.scan(2.0 / np.cos(HOKUYO_URG04LX.angles()).clip(0.1))
+    >>> hit = locate_target([[300, 200], [339, 200], [339, 280], [300, 280]], cam, scan, label="wall")
+    >>> round(hit.observation.range, 3), round(hit.observation.bearing, 3), hit.observation.label
+    (2.0, 0.0, 'wall')
+    """
+    q = _check_outline(outline)
+    if not 0.0 < span_fraction <= 1.0:
+        raise BadInput(f"span_fraction must be in (0, 1], got {span_fraction}", field="span_fraction")
+    for name, value in (("range_sigma", range_sigma), ("pixel_sigma", pixel_sigma)):
+        if not (math.isfinite(value) and value > 0):
+            raise BadInput(f"{name} must be finite and > 0, got {value}", field=name)
+    if not (math.isfinite(range_bias_sigma) and range_bias_sigma >= 0):
+        raise BadInput(f"range_bias_sigma must be finite and >= 0, got {range_bias_sigma}", field="range_bias_sigma")
+    if min_beams < 1:
+        raise BadInput(f"min_beams must be >= 1, got {min_beams}", field="min_beams")
+
+    centre = outline_centre(q)
+    b_c = float(camera.bearing(centre[0], centre[1]))
+    rel = wrap_angle(np.asarray(camera.bearing(q[:, 0], q[:, 1])) - b_c)
+    lo, hi = float(np.min(rel)), float(np.max(rel))
+    half = span_fraction * min(-lo, hi)
+    if not half > 0:
+        half = span_fraction * 0.5 * (hi - lo)  # the centre is not between the corners' bearings
+    cam_xy = np.array([camera.mount.x, camera.mount.y])
+
+    # beams that point into the span at all (directions only, ignoring parallax)
+    beam_dirs = wrap_angle(scan.angles + base_T_laser.theta - b_c)
+    if not np.any(np.abs(beam_dirs) <= max(half, abs(scan.angle_increment))):
+        raise TargetNotLocalized("outside_laser_fov", f"no laser beam points into the outline's span "
+                                 f"(bearing {b_c:.3f} rad +- {half:.3f})")
+    ends, valid = scan.points_with_mask()
+    idx = np.flatnonzero(valid)
+    base_pts = base_T_laser.transform_points(ends[idx]) - cam_xy
+    e = np.array([math.cos(b_c), math.sin(b_c)])
+    depth = base_pts @ e
+    side = base_pts @ np.array([-e[1], e[0]])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inside = (depth > 0) & (np.abs(np.arctan2(side, depth)) <= half)
+    if int(inside.sum()) < min_beams:
+        raise TargetNotLocalized(
+            "no_valid_beam",
+            f"{int(inside.sum())} valid beam(s) inside the outline's span, need {min_beams}",
+        )
+    used = idx[inside]
+    depths = depth[inside]
+    d = float(np.median(depths))
+    spread = 1.4826 * float(np.median(np.abs(depths - d)))
+    s = max(range_sigma, spread)
+    var_d = math.pi / (2.0 * depths.size) * s * s + range_bias_sigma**2
+    h = 0.5
+    dbdu = float(wrap_angle(camera.bearing(centre[0] + h, centre[1]) - camera.bearing(centre[0] - h, centre[1]))) / (2 * h)
+    var_b = (pixel_sigma * dbdu) ** 2
+
+    # from the camera ray (depth d along bearing b_c from cam_xy) to range-bearing from the base origin
+    p = cam_xy + d * e
+    r = float(np.hypot(p[0], p[1]))
+    if r < 1e-9:
+        raise TargetNotLocalized("no_valid_beam", "the object would be at the base origin")
+    beta = math.atan2(p[1], p[0])
+    dp_dd = e
+    dp_db = d * np.array([-e[1], e[0]])
+    J_polar = np.array([[p[0] / r, p[1] / r], [-p[1] / (r * r), p[0] / (r * r)]])
+    J = J_polar @ np.column_stack((dp_dd, dp_db))
+    cov = J @ np.diag([var_d, var_b]) @ J.T
+    obs = RangeBearing(r, beta, covariance=cov, label=label, stamp=scan.stamp)
+    return LocatedTarget(
+        observation=obs,
+        centre_pixel=centre,
+        camera_bearing=b_c,
+        span=(lo, hi),
+        depth=d,
+        beams=used.astype(np.int64),
+        depth_spread=spread,
+    )
+
+
+def _check_outline(outline: ArrayLike) -> NDArray[np.float64]:
+    try:
+        q = np.array(outline, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise BadInput("outline must be a (4, 2) array of pixel corners", field="outline") from None
+    if q.shape != (4, 2):
+        raise BadInput(f"outline must have shape (4, 2), got {q.shape}", field="outline")
+    if not np.all(np.isfinite(q)):
+        raise BadInput("outline corners must be finite", field="outline")
+    return q
