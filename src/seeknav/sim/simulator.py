@@ -26,7 +26,7 @@ from seeknav.sim.collision import distance_to_segments
 from seeknav.sim.motion import DifferentialDrive, HumanoidWalk
 from seeknav.sim.raycast import cast_rays
 from seeknav.sim.scenario import Scenario
-from seeknav.sim.world import Poster, World
+from seeknav.sim.world import Box, Poster, Wall, World
 
 __all__ = ["Simulation", "SimRobot", "GroundTruth", "TruthSample"]
 
@@ -161,6 +161,31 @@ class Simulation:
         self.robot = SimRobot(self)
         self.truth = GroundTruth(self)
         self._fire_laser()
+
+    # ----------------------------------------------------------------- the world changes
+    def add_obstacle(self, obstacle: Box | Wall) -> None:
+        """Put a box or a wall into the world now (an obstacle that appears during a run).
+
+        The laser sees it from the next scan, the body collides with it from the next physics
+        step, the camera renders it. ``self.world`` (and ``truth.world``) becomes a new
+        :class:`World` with the obstacle; ``scenario.world`` keeps the original.
+
+        Raises
+        ------
+        TypeError
+            For anything but a :class:`Box` or a :class:`Wall`.
+        """
+        if isinstance(obstacle, Box):
+            world = World(walls=self.world.walls, boxes=self.world.boxes + (obstacle,), posters=self.world.posters)
+        elif isinstance(obstacle, Wall):
+            world = World(walls=self.world.walls + (obstacle,), boxes=self.world.boxes, posters=self.world.posters)
+        else:
+            raise TypeError(f"add_obstacle needs a Box or a Wall, got {type(obstacle).__name__}")
+        self.world = world
+        self._laser_segments = world.laser_segments(self.scenario.robot.laser.height)
+        self._obstacles = world.obstacle_segments()
+        if self._surfaces is not None:
+            self._surfaces = world.surface_table()
 
     # ----------------------------------------------------------------- time
     def advance(self, dt: float) -> None:

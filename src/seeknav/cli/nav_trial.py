@@ -1,0 +1,342 @@
+"""``seeknav nav-trial``: the wheeled-robot study's navigation test in the simulator.
+
+First a map is made: by frontier exploration (Yamauchi 1997) in a fresh run of the scenario,
+mapping with the localization's poses, or read from ``--map`` (map_server YAML). Then, in
+each of ``--trials`` fresh runs (seeds ``SEED+1``, ``SEED+2``...), the robot starts at the
+scenario's start and drives to the scenario's goals in turn with the A* planner, regulated
+pure pursuit and the failsafes of :class:`seeknav.planning.Navigator`. A goal is *reached*
+when the navigator reports success and the true position (evaluation only) is within
+``--reach-tolerance`` of the goal; otherwise it is *off track* with the reason (``timeout``,
+``no_path``, ``stalled``, ``goal_occupied``, ``localization_error``...).
+
+Localization: ``odometry`` dead-reckons from the known start pose (the map frame is the
+scenario's frame); while the navigator's laser motion check says the robot is stuck against
+something the laser cannot see (glass), the translation is reset to where it got stuck.
+``laser-odometry`` (PLICP) and ``slam`` (grid SLAM) are not wired into this command yet.
+
+``--surprise-obstacle`` puts a 0.5 m box on the planned path to the second goal (45 % of the
+way, if that is more than 0.9 m from the robot and from every goal) just after the robot set
+off, so the goal behind it is reached only by replanning.
+
+Writes ``DIR/nav_trial.json`` (per trial, per goal: reached, time_s, reason when off track),
+``DIR/nav_trial.md`` (the study's table), ``DIR/nav_trial.png`` (the map with the paths) and,
+after exploring, ``DIR/map.yaml`` + ``DIR/map.pgm``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+
+LOCALIZATIONS = ("odometry", "laser-odometry", "slam")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("nav-trial", help="map a scenario, then drive to its goals in several trials",
+                       description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenario", default="lab-five-goals", metavar="NAME|PATH",
+                   help="a shipped scenario name or a scenario YAML file with goals (default: lab-five-goals)")
+    add_out(p, "nav-trial-out")
+    add_json(p)
+    add_seed(p)
+    p.add_argument("--trials", type=int, default=3, help="number of trials (default: 3)")
+    p.add_argument("--localization", choices=LOCALIZATIONS, default="odometry",
+                   help="how the robot knows where it is (default: odometry)")
+    p.add_argument("--map", type=Path, default=None, metavar="YAML",
+                   help="use this map_server map instead of exploring first")
+    p.add_argument("--planner", default="astar", help="global planner: astar or dijkstra (default: astar)")
+    p.add_argument("--explore-time", type=float, default=600.0, metavar="S",
+                   help="simulated seconds the exploration may take (default: 600)")
+    p.add_argument("--goal-timeout", type=float, default=150.0, metavar="S",
+                   help="simulated seconds allowed per goal (default: 150)")
+    p.add_argument("--reach-tolerance", type=float, default=0.3, metavar="M",
+                   help="true distance to the goal that counts as reached (default: 0.3)")
+    p.add_argument("--surprise-obstacle", action="store_true",
+                   help="drop a box on the path to the second goal during each trial")
+    p.set_defaults(run=run)
+
+
+# ------------------------------------------------------------------------------- the run loop
+class _OdometryLocalizer:
+    """``map_T_base = map_T_odom @ odom_T_base``, from the known start; reset on a stuck event."""
+
+    def __init__(self, start: Any) -> None:
+        self.map_T_odom = start
+
+    def pose(self, odom_T_base: Any) -> Any:
+        return self.map_T_odom @ odom_T_base
+
+    def stuck(self, then: Any, odom_T_base: Any) -> None:
+        from seeknav.geometry import Pose2
+
+        now = self.pose(odom_T_base)
+        fixed = Pose2(then.x, then.y, now.theta)  # turning still worked; the translation did not happen
+        self.map_T_odom = fixed @ odom_T_base.inverse()
+
+
+def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: float, on_tick: Any = None) -> str:
+    """Tick ``behaviour`` at the laser rate until it is done or the clock passes ``until``."""
+    robot = sim.robot
+    dt = sim.scenario.robot.laser.spec.scan_time
+    seen = len(navigator.stuck_events)
+    while sim.time < until - 1e-9:
+        od = robot.odometry()
+        pose = localizer.pose(od.odom_T_base)
+        scan = robot.latest_scan()
+        tick = behaviour.tick(now=sim.time, map_T_base=pose, scan=scan,
+                              map_T_laser=None if scan is None else pose @ robot.base_T_laser, v_now=od.v)
+        if len(navigator.stuck_events) > seen:
+            seen = len(navigator.stuck_events)
+            localizer.stuck(navigator.stuck_events[-1].map_T_base_then, od.odom_T_base)
+        if on_tick is not None:
+            on_tick(tick)
+        if tick.status in ("succeeded", "failed", "done"):
+            robot.stop()
+            return tick.status
+        robot.command_velocity(tick.command.v, tick.command.w)
+        robot.step(dt)
+    robot.stop()
+    return "timeout"
+
+
+def reachable_free_space(grid: Any, world: Any, start_xy: tuple[float, float]) -> np.ndarray:
+    """``(rows, cols)`` cells of ``grid`` that are free in the true ``world`` (centre more than
+    one cell from every obstacle segment, inside the world) and connected to ``start_xy``."""
+    from scipy import ndimage
+
+    from seeknav.sim.collision import point_segment_distances
+
+    rows, cols = grid.shape
+    cells = np.indices((rows, cols)).reshape(2, -1).T
+    pts = grid.cell_to_world(cells)
+    segs = world.obstacle_segments()
+    d = np.array([point_segment_distances(p, segs).min() for p in pts]).reshape(rows, cols)
+    x0, y0, x1, y1 = world.bounds()
+    inside = ((pts[:, 0] > x0) & (pts[:, 0] < x1) & (pts[:, 1] > y0) & (pts[:, 1] < y1)).reshape(rows, cols)
+    labels, _ = ndimage.label((d > grid.resolution) & inside)
+    s = grid.world_to_cell(np.array([start_xy]))[0]
+    if not grid.contains(s[None])[0] or labels[s[0], s[1]] == 0:
+        return np.zeros((rows, cols), dtype=bool)
+    return labels == labels[s[0], s[1]]
+
+
+def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, planner: str,
+            show_progress: bool | None = None) -> dict[str, Any]:
+    """Explore ``scenario`` from its start with odometry poses; the map and what it covered."""
+    from seeknav.planning import FrontierExplorer
+    from seeknav.sim.simulator import Simulation
+
+    sim = Simulation(scenario, seed=seed)
+    explorer = FrontierExplorer(costmap=costmap_params, planner=planner)
+    loc = _OdometryLocalizer(scenario.robot.start)
+    with progress(limit, "exploring", enabled=show_progress) as update:
+        status = _drive(sim, explorer, explorer.navigator, loc, until=limit, on_tick=lambda _t: update(sim.time))
+    grid = explorer.map
+    start = scenario.robot.start
+    reach = reachable_free_space(grid, sim.world, (start.x, start.y))
+    mapped = grid.known_mask() & (grid.logodds < 0)
+    total = int(reach.sum())
+    coverage = float((reach & mapped).sum() / total) if total else 0.0
+    samples = explorer.coverage
+    return {
+        "grid": grid,
+        "truth": [s.map_T_base for s in sim.truth.trajectory()],
+        "report": {
+            "finished": status == "done",
+            "time_s": round(sim.time, 2),
+            "coverage_of_reachable_free": round(coverage, 4),
+            "reachable_free_m2": round(total * grid.resolution ** 2, 3),
+            "mapped_free_m2": round(float(mapped.sum()) * grid.resolution ** 2, 3),
+            "frontiers_targeted": len(explorer.targets),
+            "frontiers_unreachable": len(explorer.unreachable),
+            "stuck_events": len(explorer.navigator.stuck_events),
+            "bumps": sim.truth.bumps(),
+            "coverage_over_time": [
+                {"t": round(c.stamp, 1), "free_m2": round(c.free_m2, 3)} for c in samples[:: max(1, len(samples) // 60)]
+            ],
+        },
+    }
+
+
+def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, planner: str, goal_timeout: float,
+              reach_tolerance: float, surprise: bool) -> dict[str, Any]:
+    """One trial: a fresh run, the goals in turn."""
+    from seeknav.planning import Costmap, Navigator, NavigatorParams
+    from seeknav.sim.simulator import Simulation
+    from seeknav.sim.world import Box
+
+    sim = Simulation(scenario, seed=seed)
+    loc = _OdometryLocalizer(scenario.robot.start)
+    nav = Navigator(Costmap(grid, params=costmap_params), planner=planner,
+                    params=NavigatorParams(goal_tolerance=0.15))
+    goals: list[dict[str, Any]] = []
+    paths: list[np.ndarray] = []
+    added: list[dict[str, Any]] = []
+    for i, goal in enumerate(scenario.goals):
+        t0 = sim.time
+        n_events = len(nav.events)
+        nav.set_goal(goal, now=sim.time)
+        state = {"dropped": not (surprise and i == 1)}
+
+        def drop(tick: Any, goal: Any = goal, state: dict = state) -> None:
+            if state["dropped"] or nav.path is None:
+                return
+            state["dropped"] = True
+            pts = nav.path.points
+            seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            cum = np.concatenate(([0.0], np.cumsum(seg)))
+            at = 0.45 * cum[-1]
+            centre = np.array([np.interp(at, cum, pts[:, 0]), np.interp(at, cum, pts[:, 1])])
+            here = sim.truth.pose().translation
+            far_from_goals = min(math.dist(centre, g) for g in scenario.goals) > 0.9
+            if np.linalg.norm(centre - here) > 0.9 and far_from_goals:
+                sim.add_obstacle(Box(center=tuple(centre), size=(0.5, 0.5), height=0.8))
+                added.append({"goal": i + 1, "center": [round(float(v), 3) for v in centre], "size": [0.5, 0.5],
+                              "t": round(sim.time, 2)})
+
+        status = _drive(sim, nav, nav, loc, until=t0 + goal_timeout, on_tick=drop)
+        truth = sim.truth.pose()
+        err = math.dist((truth.x, truth.y), goal)
+        events = nav.events[n_events:]
+        reason = None
+        if status == "timeout":
+            reason = "timeout"
+        elif status == "failed":
+            reason = nav.reason or "failed"
+        elif err > reach_tolerance:
+            reason = "localization_error"
+        entry = {
+            "goal": i + 1,
+            "xy": [float(goal[0]), float(goal[1])],
+            "reached": reason is None,
+            "time_s": round(sim.time - t0, 2),
+            "true_error_m": round(err, 3),
+            "replans": sum(1 for e in events if e.kind == "replan"),
+            "recoveries": sum(1 for e in events if e.kind == "recovery"),
+        }
+        if reason is not None:
+            entry["reason"] = reason
+        goals.append(entry)
+        if nav.path is not None:
+            paths.append(nav.path.points)
+        if status == "timeout":
+            nav.cancel()
+    return {
+        "seed": seed,
+        "goals": goals,
+        "bumps": sim.truth.bumps(),
+        "added_obstacles": added,
+        "truth": [s.map_T_base for s in sim.truth.trajectory()],
+        "world": sim.world,
+        "paths": paths,
+    }
+
+
+def markdown_table(trials: list[dict[str, Any]], *, localization: str) -> str:
+    n_goals = max((len(t["goals"]) for t in trials), default=0)
+    head = "| trial | " + " | ".join(f"goal {g + 1}" for g in range(n_goals)) + " |"
+    lines = [f"Navigation trial ({localization}): time to reach each goal, or off track with the reason", "",
+             head, "|---" * (n_goals + 1) + "|"]
+    for k, t in enumerate(trials):
+        cells = [f"{g['time_s']:.1f} s" if g["reached"] else f"off track ({g['reason']})" for g in t["goals"]]
+        lines.append(f"| {k + 1} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _figure(path: Path, grid: Any, scenario: Any, trials: list[dict[str, Any]], world: Any) -> None:
+    from seeknav.viz.world import draw_trajectory, draw_world, save_figure
+
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 7))
+    x0, y0, x1, y1 = grid.bounds
+    img = np.where(grid.known_mask(), 1.0 - grid.probability(), 0.5)
+    ax.imshow(img, origin="lower", extent=(x0, x1, y0, y1), cmap="gray", vmin=0, vmax=1, alpha=0.8)
+    draw_world(ax, world, goals=scenario.goals)
+    colors = ["tab:blue", "tab:green", "tab:red", "tab:purple", "tab:brown"]
+    for k, t in enumerate(trials):
+        draw_trajectory(ax, t["truth"], label=f"trial {k + 1} (true path)", color=colors[k % len(colors)])
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.legend(loc="upper right", fontsize=7)
+    ax.set_title(f"{scenario.name}: map and the paths driven")
+    save_figure(fig, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from seeknav.errors import BadInput
+    from seeknav.io.atomic import write_json_atomic, write_text_atomic
+    from seeknav.io.map_server import read_map, write_map
+    from seeknav.planning import PLANNERS, CostmapParams
+    from seeknav.sim.scenario import load_scenario
+
+    if args.localization != "odometry":
+        what = "PLICP laser odometry" if args.localization == "laser-odometry" else "grid SLAM"
+        raise BadInput(f"{args.localization} is not available yet in nav-trial ({what} is not wired in); "
+                       "use --localization odometry", field="--localization")
+    if args.trials < 1:
+        raise BadInput(f"must be >= 1, got {args.trials}", field="--trials")
+    if args.planner not in PLANNERS:
+        raise BadInput(f"unknown planner {args.planner!r} (known: {', '.join(sorted(PLANNERS))})", field="--planner")
+    for name in ("explore_time", "goal_timeout", "reach_tolerance"):
+        value = getattr(args, name)
+        if not (value > 0 and math.isfinite(value)):
+            raise BadInput(f"must be a positive number, got {value}", field="--" + name.replace("_", "-"))
+    scenario = load_scenario(args.scenario)
+    if not scenario.goals:
+        raise BadInput("the scenario has no goals", source=scenario.source, field="goals")
+    out = ensure_out_dir(args.out)
+    seed = scenario.seed if args.seed is None else int(args.seed)
+    radius = scenario.robot.radius
+    cm_params = CostmapParams(robot_radius=radius + 0.06, inflation_radius=radius + 0.5)
+
+    report: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "localization": args.localization,
+                              "planner": args.planner, "trials": []}
+    if args.map is not None:
+        grid = read_map(args.map)
+        report["map"] = {"source": str(args.map)}
+    else:
+        explored = explore(scenario, seed=seed, limit=args.explore_time, costmap_params=cm_params,
+                           planner=args.planner)
+        grid = explored["grid"]
+        report["map"] = {"source": "exploration (odometry poses)", **explored["report"]}
+        write_map(grid, out / "map.yaml")
+    trials = []
+    with progress(args.trials, "trials") as update:
+        for k in range(args.trials):
+            t = run_trial(scenario, grid, seed=seed + 1 + k, costmap_params=replace(cm_params, unknown="lethal"),
+                          planner=args.planner, goal_timeout=args.goal_timeout,
+                          reach_tolerance=args.reach_tolerance, surprise=args.surprise_obstacle)
+            trials.append(t)
+            update(k + 1)
+    times = [g["time_s"] for t in trials for g in t["goals"] if g["reached"]]
+    n = sum(len(t["goals"]) for t in trials)
+    report["trials"] = [{"seed": t["seed"], "bumps": t["bumps"], "added_obstacles": t["added_obstacles"],
+                         "goals": t["goals"]} for t in trials]
+    report["summary"] = {
+        "goals_reached": len(times),
+        "goals_total": n,
+        "median_time_s": round(statistics.median(times), 2) if times else None,
+    }
+    write_json_atomic(out / "nav_trial.json", report)
+    table = markdown_table(trials, localization=args.localization)
+    write_text_atomic(out / "nav_trial.md", table)
+    _figure(out / "nav_trial.png", grid, scenario, trials, trials[-1]["world"])
+    if args.json:
+        print_json(report)
+    else:
+        print(table, end="")
+        s = report["summary"]
+        med = "n/a" if s["median_time_s"] is None else f"{s['median_time_s']:.1f} s"
+        print(f"reached {s['goals_reached']}/{s['goals_total']} goals, median time {med}")
+        print(f"wrote {out}/: nav_trial.json nav_trial.md nav_trial.png" + ("" if args.map else " map.yaml map.pgm"))
+    return 0
