@@ -5,7 +5,7 @@ PYTHON ?= python3.11
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.seeknav-installed
-EXTRAS ?= test,slam
+EXTRAS ?= test,slam,hardware,foxglove
 
 .PHONY: demo test bench install system-deps clean help
 
@@ -47,6 +47,9 @@ test: install
 bench: install
 	$(BIN)/python benchmarks/bench_raycast.py
 	$(BIN)/python benchmarks/bench_render.py
+	$(BIN)/python benchmarks/ekf_consistency.py --plot benchmarks/results/ekf_walk.png
+	$(BIN)/python benchmarks/fractional_control.py
+	$(BIN)/python benchmarks/urg_stream.py
 
 clean:
 	rm -rf $(VENV) demo-out sim-out .pytest_cache

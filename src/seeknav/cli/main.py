@@ -15,11 +15,14 @@ from seeknav import __version__
 # subcommand name -> module under seeknav.cli; each module has add_parser(subparsers) and run(args)
 COMMANDS = {
     "sim": "seeknav.cli.sim",
+    "nav-trial": "seeknav.cli.nav_trial",
     "demo": "seeknav.cli.demo",
     "scenarios": "seeknav.cli.scenarios",
     "odom": "seeknav.cli.odom",
     "lines": "seeknav.cli.lines",
     "eval-slam": "seeknav.cli.eval_slam",
+    "slam": "seeknav.cli.slam",
+    "laser": "seeknav.cli.laser",
     "features": "seeknav.cli.features",
     "match": "seeknav.cli.match",
     "recognize": "seeknav.cli.recognize",

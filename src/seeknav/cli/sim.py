@@ -4,12 +4,14 @@ The robot follows the scenario's script (measured on odometry). The laser scans,
 camera frames and transforms go into a ROS 2 bag (``DIR/bag``, sqlite3 storage, readable by
 ``ros2 bag play`` and rosbags); the true and odometry trajectories into TUM files; a picture
 of the world with both paths into ``DIR/world.png``, a contact sheet of camera frames into
-``DIR/camera.png`` and a summary into ``DIR/report.json``.
+``DIR/camera.png`` and a summary into ``DIR/report.json``. With the ``foxglove`` extra installed,
+the run also goes into ``DIR/run.mcap`` (Foxglove schemas: scans, TF, camera, trajectories).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import time
 from pathlib import Path
@@ -80,6 +82,7 @@ def record_scenario(
     import cv2
 
     from seeknav.io.atomic import atomic_path, write_json_atomic
+    from seeknav.io.foxglove import FoxgloveMcapWriter, foxglove_available
     from seeknav.io.ros2bag import Ros2BagWriter
     from seeknav.io.tum import write_tum
     from seeknav.sim.scenario import load_scenario
@@ -106,12 +109,17 @@ def record_scenario(
     counts = {"scans": 0, "frames": 0, "dropped_scans": 0}
     started = time.perf_counter()
     last_scan = None
-    with Ros2BagWriter(out / "bag", overwrite=True) as bag, progress(limit, f"sim {scenario.name}",
-                                                                     enabled=show_progress) as update:
+    fox = FoxgloveMcapWriter(out / "run.mcap") if foxglove_available() else None
+    with Ros2BagWriter(out / "bag", overwrite=True) as bag, fox or contextlib.nullcontext(), \
+            progress(limit, f"sim {scenario.name}", enabled=show_progress) as update:
         bag.write_tf_static(0.0, "base_link", "laser", robot.base_T_laser, z=cfg.laser.height)
+        if fox:
+            fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser, z=cfg.laser.height)
         if camera and robot.camera is not None:
             m = robot.camera.mount
             bag.write_tf_static(0.0, "base_link", "camera", m.planar(), z=m.z)
+            if fox:
+                fox.write_transform("/tf", 0.0, "base_link", "camera", m.planar(), z=m.z)
         expected = 0
         while sim.time < limit - 1e-9:
             status = runner.tick(robot)
@@ -123,11 +131,15 @@ def record_scenario(
             bag.write_odometry(TOPICS["odom"], odom)
             bag.write_tf(odom.stamp, "odom", "base_link", odom.odom_T_base)
             bag.write_pose(TOPICS["truth"], sim.time, sim.truth.pose(), frame_id="map")
+            if fox:
+                fox.write_transform("/tf", odom.stamp, "odom", "base_link", odom.odom_T_base)
             odom_stamps.append(odom.stamp)
             odom_poses.append(odom.odom_T_base)
             scan = robot.latest_scan()
             if scan is not None:
                 bag.write_scan(TOPICS["scan"], scan)
+                if fox:
+                    fox.write_scan(TOPICS["scan"], scan)
                 counts["scans"] += 1
                 last_scan = scan
             if camera:
@@ -135,10 +147,15 @@ def record_scenario(
                 if frame is not None:
                     bag.write_image(TOPICS["image"], frame)
                     bag.write_camera_info(TOPICS["camera_info"], frame)
+                    if fox:
+                        fox.write_image(TOPICS["image"], frame)
                     frames.append((frame.stamp, frame.image))
                     counts["frames"] += 1
             update(sim.time)
         counts["dropped_scans"] = expected - counts["scans"]
+        if fox:
+            fox.write_poses("/ground_truth/trajectory", sim.time, [s.map_T_base for s in sim.truth.trajectory()])
+            fox.write_poses("/odometry/trajectory", sim.time, odom_poses, frame_id="odom")
     wall = time.perf_counter() - started
 
     truth = sim.truth.trajectory()
@@ -182,6 +199,7 @@ def record_scenario(
             "odometry": "odometry.tum",
             "world": "world.png",
             **({"camera": "camera.png"} if frames else {}),
+            **({"mcap": "run.mcap"} if fox else {}),
         },
         "topics": {k: v for k, v in TOPICS.items() if camera or k not in ("image", "camera_info")},
     }
@@ -204,5 +222,5 @@ def run(args: argparse.Namespace) -> int:
             f"{report['scans']} scans, {report['frames']} frames, odometry drift {report['odometry_error_m']:.3f} m"
         )
         print(f"wrote {args.out}/: bag/ world.png truth.tum odometry.tum report.json"
-              + (" camera.png" if report["frames"] else ""))
+              + (" camera.png" if report["frames"] else "") + (" run.mcap" if "mcap" in report["outputs"] else ""))
     return 0
