@@ -5,8 +5,9 @@ poses are the reference; PROVENANCE.md) are matched with the initial guess pertu
 the reference by up to 0.3 m (uniform in a disc) and up to 15 degrees (uniform), seeded.
 Methods, in the same run on the same pairs and guesses:
 
-- ``seeknav match_scans``: PLICP (Censi 2008) plus the coarse correlative seed when PLICP
-  alone fits poorly (:func:`seeknav.laser.plicp.match_scans`);
+- ``seeknav match_scans``: PLICP (Censi 2008), checked against the reference's free space,
+  plus the coarse correlative search when that check fails
+  (:func:`seeknav.laser.plicp.match_scans`);
 - ``seeknav plicp``: PLICP alone from the guess;
 - ``p2p icp``: point-to-point ICP with a SciPy cKDTree and an SVD step, as PythonRobotics
   writes it (nearest neighbour, Kabsch/Umeyama, stop when the error change < 1e-4).

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from seeknav.geometry import Pose2, wrap_angle
-from seeknav.laser import ScanMatchFailed, match_scans, plicp
+from seeknav.laser import PLICPOptions, ScanMatchFailed, match_scans, plicp
 from seeknav.laser.odometry import LaserOdometry, relative_errors
 from seeknav.sensors.laser import HOKUYO_URG04LX, LaserScan
 from seeknav.sim.raycast import cast_rays
@@ -150,3 +150,86 @@ def test_laser_odometry_beats_corrupted_wheel_odometry(data_dir):
     wt, wr = relative_errors(wheel, ref)
     assert np.mean(lt) < 0.5 * np.mean(wt) and np.mean(lr) < 0.5 * np.mean(wr)
     assert odo.failures <= 3
+
+
+# --------------------------------------------------------------------------- free-space check, seeds, cycles
+def _plicp_module():
+    import importlib
+
+    return importlib.import_module("seeknav.laser.plicp")
+
+
+def test_free_space_check_flags_a_misaligned_fit_and_passes_the_true_one(intel_scan):
+    """Points moved into the reference's free space are violations; at the truth there are few."""
+    P = _plicp_module()
+    truth = Pose2(0.15, -0.05, math.radians(3.0))
+    cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
+    prep = P._Prepared(intel_scan, cur)
+    ref_r, ref_valid = prep.ref[2], prep.ref[3]
+
+    def violations(T):
+        n_vis, n_viol = P._visibility(T.x, T.y, T.theta, prep.cur_x, prep.cur_y, ref_r, ref_valid,
+                                      prep.angle_min, prep.inc, 0.05)
+        return n_vis, n_viol / max(n_vis + n_viol, 1)
+
+    n_vis, at_truth = violations(truth)
+    assert n_vis > 0.8 * prep.n_cur and at_truth < 0.02
+    # half a metre forward of the truth, much of the scan sits in front of the reference's walls
+    _, off = violations(truth @ Pose2(0.5, 0.0, 0.0))
+    assert off > 0.2
+    # a point behind every reference reading is occluded, not a violation: far beyond the scan
+    far = P._visibility(0.0, 0.0, 0.0, np.array([60.0]), np.array([0.0]), ref_r, ref_valid,
+                        prep.angle_min, prep.inc, 0.05)
+    assert far == (0, 0)
+
+
+def test_pick_seeds_returns_separated_maxima_best_first():
+    P = _plicp_module()
+    scores = np.zeros((7, 9, 9))
+    scores[3, 4, 4] = 10.0
+    scores[3, 4, 5] = 9.0  # the neighbour of the best cell: suppressed
+    scores[0, 0, 8] = 8.0
+    scores[6, 8, 0] = 7.0
+    cells = P._pick_seeds(scores, 3, 2, 3)
+    assert [tuple(c) for c in cells] == [(3, 4, 4), (0, 0, 8), (6, 8, 0)]
+    assert len(P._pick_seeds(scores, 1, 2, 3)) == 1
+
+
+def test_match_scans_searches_only_when_the_first_fit_is_inconsistent(intel_scan):
+    truth = Pose2(0.1, 0.05, math.radians(2.0))
+    cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
+    near = match_scans(intel_scan, cur, initial_guess=truth @ Pose2(0.02, -0.02, 0.01))
+    assert near.converged and near.hypotheses == 1
+    e = truth.between(near.ref_T_cur)
+    assert math.hypot(e.x, e.y) < 0.01
+    # a guess that PLICP alone cannot recover from makes it search, and the search finds the truth
+    far_guess = truth @ Pose2(-0.3, 0.1, math.radians(-15.0))
+    alone = plicp(intel_scan, cur, initial_guess=far_guess)
+    searched = match_scans(intel_scan, cur, initial_guess=far_guess)
+    assert not truth.between(alone.ref_T_cur).is_close(Pose2.identity(), atol=0.02)
+    assert searched.hypotheses > 1 and searched.converged
+    e = truth.between(searched.ref_T_cur)
+    assert math.hypot(e.x, e.y) < 0.02 and abs(e.theta) < math.radians(0.5)
+    assert searched.close_fraction > 0.8
+
+
+def test_plicp_stops_on_a_limit_cycle_instead_of_running_out_of_iterations(data_dir):
+    """Csail key scans 1 and 2 from a perturbed guess: the correspondences flip between two sets.
+
+    Without the cycle test the estimate alternates by 0.1 mm per step until ``max_iterations``
+    (40) runs out and the fit reports ``not_converged``.
+    """
+    from seeknav.io.carmen import read_carmen
+
+    recs = []
+    for rec in read_carmen(data_dir / "laser" / "radish_corrected" / "csail-corrected.log.gz"):
+        recs.append(rec)
+        if len(recs) == 3:
+            break
+    a, b = recs[1], recs[2]
+    truth = (a.logged_pose @ a.base_T_laser).between(b.logged_pose @ b.base_T_laser)
+    guess = Pose2(0.2778608883125933, 0.02002255648540569, 0.7489210090702008)
+    res = plicp(a.scan, b.scan, initial_guess=guess)
+    assert res.converged and res.iterations < 40
+    e = truth.between(res.ref_T_cur)
+    assert math.hypot(e.x, e.y) < 0.05 and abs(e.theta) < math.radians(1.5)

@@ -22,16 +22,21 @@ Each iteration
    ``x_3^2 + x_4^2 = 1``; a Lagrange multiplier turns it into a quartic in the multiplier,
    whose largest real root gives the global minimum (Censi 2008, section IV).
 
-It stops when the step is below ``epsilon_xy`` / ``epsilon_theta``. The covariance is the
+It stops when the step is below ``epsilon_xy`` / ``epsilon_theta``, or when the estimate
+returns to where it was two iterations earlier (a limit cycle: the correspondences flip
+between two sets, so no further iteration changes anything). The covariance is the
 Hessian estimate ``sigma^2 (J^T J)^{-1}`` of the point-to-line residuals at the solution
 (Bengtsson & Baerveldt 2003), ``sigma^2`` their variance: along a corridor, where the walls
 do not constrain the motion, the variance of that direction is large.
 
-:func:`match_scans` adds a coarse correlative search (Olson 2009) when PLICP alone, started at
-the initial guess, does not fit well: a small grid of rotations and translations around the
-guess is scored on a distance lookup of the reference scan, and PLICP is refined from the best
-cells. This widens the basin of convergence to the 0.3 m / 15 degree errors of key-scan
-odometry.
+:func:`match_scans` checks the PLICP fit from the initial guess against the reference scan's
+free space (a current point in front of what the reference laser measured along its bearing
+contradicts the alignment; points the reference could not see say nothing, so the check
+adapts to the scans' overlap). Only an inconsistent fit triggers a coarse correlative search
+(Olson 2009): a small grid of rotations and translations around the guess is scored on a
+likelihood lookup of the reference scan, and PLICP is refined from the best, well-separated
+cells until one fit is consistent. This widens the basin of convergence to the 0.3 m / 15
+degree errors of key-scan odometry at little more than the cost of PLICP where none is needed.
 
 Hot loops are compiled with numba (``cache=True``); the first call compiles them.
 
@@ -42,6 +47,9 @@ References
    estimating the covariance matrix for the IDC algorithm", Robotics and Autonomous Systems
    43(1), 2003.
 .. [3] E. Olson, "Real-time correlative scan matching", ICRA 2009.
+.. [4] D. Hähnel, W. Burgard, D. Fox, S. Thrun, "An efficient FastSLAM algorithm for
+   generating maps of large-scale cyclic environments from raw laser range measurements",
+   IROS 2003.
 """
 
 from __future__ import annotations
@@ -53,7 +61,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from seeknav.geometry import Pose2, wrap_angle
+from seeknav.geometry import Pose2
 from seeknav.laser.errors import ScanMatchFailed
 from seeknav.sensors.laser import LaserScan
 
@@ -417,6 +425,11 @@ def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, 
     max_d2 = max_dist * max_dist
     status = 0
     it = 0
+    recompute = False
+    # the estimates one and two iterations back: a return to the latter is a limit cycle
+    # (the correspondences flip between two sets), a fixed point of the iteration pair
+    p1x, p1y, p1t = tx, ty, th
+    p2x, p2y, p2t = np.inf, np.inf, np.inf
     while it < max_iter:
         it += 1
         count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
@@ -439,12 +452,18 @@ def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, 
         if abs(dtx) < eps_xy and abs(dty) < eps_xy and abs(dth) < eps_th:
             status = 1
             break
+        if abs(tx - p2x) < eps_xy and abs(ty - p2y) < eps_xy and abs(th - p2t) < eps_th:
+            status = 1
+            recompute = True
+            break
+        p2x, p2y, p2t = p1x, p1y, p1t
+        p1x, p1y, p1t = tx, ty, th
     # quality and Hessian at the solution (a converged step moved the points by < epsilon:
     # its correspondences serve)
     H = np.zeros((3, 3))
     sse = 0.0
     kept = 0
-    if status != 1:
+    if status != 1 or recompute:
         count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
                             max_d2, gap_min, gap_beams, px, py, nx, ny, e, d)
     n_close = 0
@@ -580,6 +599,44 @@ def plicp(
     return _run(prep, guess, options)
 
 
+# --------------------------------------------------------------------------- consistency
+@numba.njit(cache=True)
+def _visibility(tx, ty, th, cur_x, cur_y, ref_r, ref_valid, angle_min, inc, tol):  # pragma: no cover - jit
+    """Classify the current points, moved by ``(tx, ty, th)``, against the reference's free space.
+
+    A point inside the reference's field of view whose beam (and its two neighbours) measured
+    a valid range is *visible* when its own range lies within ``tol`` of the interval spanned
+    by those ranges, *occluded* when it lies beyond, and a *violation* when it lies more than
+    ``tol`` in front of all of them: the reference laser saw through it (the free-space test of
+    Hähnel et al. 2003 and csm's visibility test). Returns ``(n_visible, n_violations)``.
+    """
+    c = math.cos(th)
+    s = math.sin(th)
+    n = ref_r.size
+    n_vis = 0
+    n_viol = 0
+    for i in range(cur_x.size):
+        px = c * cur_x[i] - s * cur_y[i] + tx
+        py = s * cur_x[i] + c * cur_y[i] + ty
+        rho = math.sqrt(px * px + py * py)
+        k = int(round((math.atan2(py, px) - angle_min) / inc))
+        if k < 0 or k > n - 1:
+            continue
+        lo = np.inf
+        hi = -np.inf
+        for kk in range(max(k - 1, 0), min(k + 2, n)):
+            if ref_valid[kk]:
+                lo = min(lo, ref_r[kk])
+                hi = max(hi, ref_r[kk])
+        if hi < 0:
+            continue
+        if rho < lo - tol:
+            n_viol += 1
+        elif rho <= hi + tol:
+            n_vis += 1
+    return n_vis, n_viol
+
+
 # --------------------------------------------------------------------------- coarse search
 @numba.njit(cache=True)
 def _score_grid(field, origin_x, origin_y, res, cur_x, cur_y, gx, gy, gth, step):  # pragma: no cover - jit
@@ -627,15 +684,58 @@ def _lookup_field(ref_x, ref_y, ref_valid, origin_x, origin_y, res, nr, nc, radi
     return field
 
 
+@numba.njit(cache=True)
+def _pick_seeds(scores, count, sep_cells, sep_angles):  # pragma: no cover - jit
+    """The ``count`` best cells of ``scores[theta, x, y]`` that are mutually separated.
+
+    Greedy non-maximum suppression: cells in descending score order, each kept unless a kept
+    cell lies within ``sep_cells`` grid steps in both x and y and ``sep_angles`` steps in
+    theta. Returns ``(k, 3)`` integer cell indices, best first.
+    """
+    na, nb, nk = scores.shape
+    order = np.argsort(scores.ravel())[::-1]
+    out = np.empty((count, 3), dtype=np.int64)
+    m = 0
+    for flat in order:
+        if m >= count:
+            break
+        a = flat // (nb * nk)
+        b = (flat // nk) % nb
+        k = flat % nk
+        keep = True
+        for j in range(m):
+            if (abs(out[j, 0] - a) <= sep_angles and abs(out[j, 1] - b) <= sep_cells
+                    and abs(out[j, 2] - k) <= sep_cells):
+                keep = False
+                break
+        if keep:
+            out[m, 0] = a
+            out[m, 1] = b
+            out[m, 2] = k
+            m += 1
+    return out[:m]
+
+
+@dataclass(frozen=True, slots=True)
+class _Verdict:
+    """A PLICP result with its free-space check (see :func:`_visibility`)."""
+
+    result: ScanMatchResult
+    violations: float  # violations over (visible + violations)
+    support: float  # (close points - violations) over the current scan's valid points
+
+
+def _verdict(prep: _Prepared, res: ScanMatchResult, tol: float) -> _Verdict:
+    T = res.ref_T_cur
+    n_vis, n_viol = _visibility(T.x, T.y, T.theta, prep.cur_x, prep.cur_y, prep.ref[2], prep.ref[3],
+                                prep.angle_min, prep.inc, tol)
+    ratio = n_viol / max(n_vis + n_viol, 1)
+    support = res.close_fraction - n_viol / max(prep.n_cur, 1) if res.converged else -math.inf
+    return _Verdict(res, ratio, support)
+
+
 def _good(res: ScanMatchResult, *, min_close_fraction: float, max_rms: float) -> bool:
     return res.converged and res.close_fraction >= min_close_fraction and res.rms_error <= max_rms
-
-
-def _quality(res: ScanMatchResult) -> float:
-    """Higher is better: the consensus (points close to a reference segment)."""
-    if not math.isfinite(res.rms_error):
-        return -math.inf
-    return res.close_fraction + (0.0 if res.converged else -1.0)
 
 
 def match_scans(
@@ -649,21 +749,31 @@ def match_scans(
     search_resolution: float = 0.1,
     search_theta_step: float = math.radians(2.0),
     hypotheses: int = 3,
+    accept_violation_fraction: float = 0.05,
     accept_close_fraction: float = 0.8,
     min_close_fraction: float = 0.3,
     max_rms: float = 0.05,
 ) -> ScanMatchResult:
-    """PLICP from ``initial_guess``, with a coarse correlative search when that does not fit.
+    """PLICP from ``initial_guess``, with a coarse correlative search when the fit is inconsistent.
 
-    PLICP is run from the guess first. If it does not converge to a clearly good fit (at
-    least ``accept_close_fraction`` of the current points within
-    ``options.close_tolerance`` of a reference segment, an rms point-to-line error at most
-    ``max_rms``), a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
+    PLICP is run from the guess first. Its result is checked against the reference scan's
+    free space rather than against a fixed overlap: a current point (moved by the result)
+    that lies more than ``options.close_tolerance`` in front of what the reference laser
+    measured along that bearing contradicts the alignment, since the reference beam passed
+    through it (Hähnel et al. 2003; csm's visibility test); points the reference could not see
+    (outside its field of view, occluded) say nothing. So the test measures the fit against
+    the scans' actual overlap, however small: the result is taken at once when it converged
+    and at most ``accept_violation_fraction`` of the points the reference could see contradict
+    it (range noise, moving people and grazing surfaces account for a few per cent), or when
+    at least ``accept_close_fraction`` of the points lie on reference segments.
+
+    Otherwise a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
     radians of the guess is scored on a likelihood lookup of the reference scan (Olson 2009),
-    and PLICP is refined from the ``hypotheses`` best-scoring, well-separated cells. The fit
-    with the largest consensus (``close_fraction``) wins; it counts as converged when its
-    consensus is at least ``min_close_fraction`` (key scans far apart overlap little, so this
-    is much lower than the acceptance level).
+    and PLICP is refined from the ``hypotheses`` best-scoring, well-separated cells, best
+    first, stopping at the first consistent fit. Without one, the fit with the largest support
+    (points close to a reference segment minus contradicting points) wins; it counts as
+    converged when its consensus (``close_fraction``) is at least ``min_close_fraction`` and
+    its rms error at most ``max_rms``.
 
     Parameters
     ----------
@@ -678,9 +788,13 @@ def match_scans(
     search_resolution, search_theta_step
         Grid steps of the coarse search, metres and radians.
     hypotheses
-        How many coarse cells are refined by PLICP.
+        How many coarse cells are refined by PLICP at most.
+    accept_violation_fraction
+        Largest fraction of the visible current points in the reference's free space at which
+        a converged PLICP fit is taken without (further) search.
     accept_close_fraction
-        Consensus at which the first PLICP result is taken without a search.
+        A converged fit with at least this consensus is taken without search whatever its
+        free-space check says.
     min_close_fraction, max_rms
         Consensus and rms error below which the best fit is a failure (``"poor_fit"``).
 
@@ -694,38 +808,50 @@ def match_scans(
     ----------
     A. Censi, "An ICP variant using a point-to-line metric", ICRA 2008.
     E. Olson, "Real-time correlative scan matching", ICRA 2009.
+    D. Hähnel, W. Burgard, D. Fox, S. Thrun, "An efficient FastSLAM algorithm for generating
+    maps of large-scale cyclic environments from raw laser range measurements", IROS 2003.
     """
     guess = Pose2.identity() if initial_guess is None else initial_guess
     prep = _Prepared(ref, cur)
     if prep.n_ref < options.min_points or prep.n_cur < options.min_points:
         return _failed("too_few_points", guess)
-    first = _run(prep, guess, options)
-    if _good(first, min_close_fraction=accept_close_fraction, max_rms=max_rms):
-        return first
-    best = first
-    total_iterations = first.iterations
-    seeds = _coarse_seeds(prep, guess, search_xy=search_xy, search_theta=search_theta,
-                          resolution=search_resolution, theta_step=search_theta_step, count=hypotheses)
-    for seed in seeds:
-        res = _run(prep, seed, options)
-        total_iterations += res.iterations
-        if _quality(res) > _quality(best):
-            best = res
-    ok = _good(best, min_close_fraction=min_close_fraction, max_rms=max_rms)
+    tol = options.close_tolerance
+
+    def consistent(v: _Verdict) -> bool:
+        if not _good(v.result, min_close_fraction=min_close_fraction, max_rms=max_rms):
+            return False
+        return v.violations <= accept_violation_fraction or v.result.close_fraction >= accept_close_fraction
+
+    best = _verdict(prep, _run(prep, guess, options), tol)
+    total_iterations = best.result.iterations
+    tried = 1
+    if not consistent(best):
+        for seed in _coarse_seeds(prep, guess, search_xy=search_xy, search_theta=search_theta,
+                                  resolution=search_resolution, theta_step=search_theta_step,
+                                  count=hypotheses):
+            v = _verdict(prep, _run(prep, seed, options), tol)
+            total_iterations += v.result.iterations
+            tried += 1
+            if v.support > best.support or (consistent(v) and not consistent(best)):
+                best = v
+            if consistent(best):
+                break
+    res = best.result
+    ok = _good(res, min_close_fraction=min_close_fraction, max_rms=max_rms)
     return ScanMatchResult(
-        ref_T_cur=best.ref_T_cur, covariance=best.covariance, converged=ok,
-        reason="converged" if ok else ("poor_fit" if best.converged else best.reason),
-        iterations=total_iterations, n_inliers=best.n_inliers, inlier_fraction=best.inlier_fraction,
-        rms_error=best.rms_error, initial_guess=guess, hypotheses=1 + len(seeds),
+        ref_T_cur=res.ref_T_cur, covariance=res.covariance, converged=ok,
+        reason="converged" if ok else ("poor_fit" if res.converged else res.reason),
+        iterations=total_iterations, n_inliers=res.n_inliers, inlier_fraction=res.inlier_fraction,
+        rms_error=res.rms_error, initial_guess=guess, close_fraction=res.close_fraction, hypotheses=tried,
     )
 
 
 def _coarse_seeds(prep: _Prepared, guess: Pose2, *, search_xy: float, search_theta: float,
                   resolution: float, theta_step: float, count: int) -> list[Pose2]:
+    """The ``count`` best, well-separated cells of the correlative grid around ``guess``."""
     ref_x, ref_y, _, ref_valid = prep.ref
     vx, vy = ref_x[ref_valid], ref_y[ref_valid]
     margin = search_xy + 4 * resolution
-    # the current points moved by the guess's rotation; only points near the reference matter
     ox, oy = float(vx.min()) - margin, float(vy.min()) - margin
     nc = int((vx.max() - ox + margin) / resolution) + 1
     nr = int((vy.max() - oy + margin) / resolution) + 1
@@ -740,14 +866,5 @@ def _coarse_seeds(prep: _Prepared, guess: Pose2, *, search_xy: float, search_the
     gy = guess.y + steps
     step = max(1, prep.n_cur // 90)
     scores = _score_grid(field, ox, oy, resolution, prep.cur_x, prep.cur_y, gx, gy, gth, step)
-    order = np.argsort(scores, axis=None)[::-1]
-    seeds: list[Pose2] = []
-    for flat in order[: 2000]:
-        a, b, k = np.unravel_index(flat, scores.shape)
-        cand = Pose2(gx[b], gy[k], gth[a])
-        if all(cand.distance_to(s) > 2.5 * resolution or abs(wrap_angle(cand.theta - s.theta)) > 3 * theta_step
-               for s in seeds):
-            seeds.append(cand)
-            if len(seeds) >= count:
-                break
-    return seeds
+    cells = _pick_seeds(scores, count, 2, 3)
+    return [Pose2(float(gx[b]), float(gy[k]), float(gth[a])) for a, b, k in cells]
