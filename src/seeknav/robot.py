@@ -22,7 +22,7 @@ from seeknav.geometry import Pose2
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
 
-__all__ = ["Robot", "Odometry", "CameraFrame", "RobotKind", "StepCommand"]
+__all__ = ["Robot", "TappedRobot", "Odometry", "CameraFrame", "RobotKind"]
 
 RobotKind = Literal["differential", "humanoid"]
 
@@ -65,13 +65,6 @@ class CameraFrame:
                 f"CameraFrame.image is {img.shape[1]}x{img.shape[0]} but the camera is "
                 f"{self.camera.width}x{self.camera.height}"
             )
-
-
-@dataclass(frozen=True, slots=True)
-class StepCommand:
-    """One humanoid walk step: the planned displacement of ``base_link`` in its own frame."""
-
-    step: Pose2
 
 
 @runtime_checkable
@@ -136,3 +129,66 @@ class Robot(Protocol):
     def odometry(self) -> Odometry:
         """The current odometry."""
         ...
+
+
+class TappedRobot:
+    """A :class:`Robot` that passes every call through and shows what the robot sensed to
+    ``on_scan`` and ``on_image`` (for recording a run) before the caller gets it.
+
+    It exposes only the :class:`Robot` interface: wrapping a simulated robot in it is also how
+    a test proves that a mission never reaches for ground truth.
+    """
+
+    def __init__(self, robot: Robot, *, on_scan=None, on_image=None) -> None:
+        self._robot = robot
+        self._on_scan = on_scan
+        self._on_image = on_image
+
+    @property
+    def kind(self) -> RobotKind:
+        return self._robot.kind
+
+    @property
+    def laser_spec(self) -> LaserSpec:
+        return self._robot.laser_spec
+
+    @property
+    def base_T_laser(self) -> Pose2:
+        return self._robot.base_T_laser
+
+    @property
+    def camera(self) -> PinholeCamera | None:
+        return self._robot.camera
+
+    def now(self) -> float:
+        return self._robot.now()
+
+    def command_velocity(self, v: float, w: float) -> None:
+        self._robot.command_velocity(v, w)
+
+    def command_step(self, step: Pose2) -> None:
+        self._robot.command_step(step)
+
+    def stop(self) -> None:
+        self._robot.stop()
+
+    def is_moving(self) -> bool:
+        return self._robot.is_moving()
+
+    def step(self, dt: float) -> None:
+        self._robot.step(dt)
+
+    def latest_scan(self) -> LaserScan | None:
+        scan = self._robot.latest_scan()
+        if scan is not None and self._on_scan is not None:
+            self._on_scan(scan)
+        return scan
+
+    def latest_image(self) -> CameraFrame | None:
+        frame = self._robot.latest_image()
+        if frame is not None and self._on_image is not None:
+            self._on_image(frame)
+        return frame
+
+    def odometry(self) -> Odometry:
+        return self._robot.odometry()

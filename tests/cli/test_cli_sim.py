@@ -76,7 +76,13 @@ def test_scenarios_lists_the_shipped_ones(capsys):
     assert {"nao-three-landmarks", "lab-five-goals"} <= names
 
 
-def test_demo_runs(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo"), "--json"]) == 0
+def test_demo_runs_the_landmark_mission(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["script_done"] and report["bumps"] == 0 and report["scans"] > 100
+    assert report["success"] and report["visited"] == ["F1", "F2", "B"]
+    assert {lm["name"] for lm in report["landmarks"]} == {"F1", "F2", "B"}
+    assert report["spoken"][0]["text"].startswith("Hello, I am NAO")
+    assert report["spoken"][-1]["text"] == "Experiment ends, thanks."
+    for name in ("report.json", "trajectory.png", "map.png", "trace.json", "recognitions/F1.png"):
+        assert (out / name).stat().st_size > 0, name

@@ -1,41 +1,241 @@
-"""``seeknav demo``: the one-minute tour.
+"""seeknav demo: the humanoid landmark mission in the simulator.
 
-Runs the humanoid scenario ``nao-three-landmarks`` in the simulator: the robot drives the
-scenario's script while its laser, camera and odometry are recorded. Look at
-``DIR/world.png`` and ``DIR/camera.png`` afterwards. (The full landmark mission, with
-recognition, EKF-SLAM and speech, replaces the scripted drive when it lands.)
+A NAO trained on images of its landmarks (the scenario's forward and back posters) looks for
+the forward landmarks with Harris-SIFT, turning right 40 degrees between looks; builds the
+line map; locates each recognized landmark with the laser along the camera bearing and
+estimates it with EKF-SLAM; walks to it with the fractional-order heading controller; stops
+at the 30 cm safe distance; after the forward landmarks turns around and walks back to the
+back landmark; and says what it does at every step.
+
+Writes into DIR: report.json (success, the landmarks found with estimated and true
+positions, the spoken lines with times, path length, simulated and wall time),
+trajectory.png (paths, landmarks, covariance ellipses), map.png (the line map over the true
+walls), recognitions/*.png (the matches on each landmark), speech/*.wav (when espeak-ng is
+installed), trace.json (the tick-by-tick trace) and run.mcap (a Foxglove log: scans, poses,
+camera frames with detections, spoken lines).
 """
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
+from typing import Any
 
-from seeknav.cli.common import describe, add_json, add_out, add_seed, print_json
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="run the one-minute demo in the simulator", description=describe(__doc__),
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = sub.add_parser("demo", help="run the landmark mission in the simulator (the one-minute tour)",
+                       description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenario", default="nao-three-landmarks", metavar="NAME|PATH",
-                   help="scenario to run (default: nao-three-landmarks)")
+                   help="scenario with forward and back landmarks (default: nao-three-landmarks)")
     add_out(p, "demo-out")
     add_seed(p)
+    p.add_argument("--method", default="harris-sift", help="feature method of the recognizer (default: harris-sift)")
+    p.add_argument("--turn-deg", type=float, default=40.0, help="turn between two looks, degrees (default 40)")
+    p.add_argument("--safe-distance", type=float, default=0.30, help="stop this far from a landmark, m (default 0.30)")
+    p.add_argument("--min-score", type=int, default=5, help="matches that make a landmark recognized, N (default 5)")
+    p.add_argument("--forward-landmarks", type=int, default=2, help="forward landmarks before going back, T2 (default 2)")
+    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
+    p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     add_json(p)
     p.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from seeknav.cli.sim import record_scenario
+def run_landmark_mission(
+    scenario_name: str | Path,
+    out: Path,
+    *,
+    seed: int | None = None,
+    method: str = "harris-sift",
+    config: Any = None,
+    max_time: float = 400.0,
+    aloud: bool = False,
+    echo=None,
+    show_progress: bool | None = None,
+) -> dict[str, Any]:
+    """Run the landmark mission in a scenario and write its outputs into ``out``; returns the report."""
+    import cv2
+    import numpy as np
 
-    out = Path(args.out)
-    report = record_scenario(args.scenario, out, seed=args.seed)
+    from seeknav.errors import BadInput
+    from seeknav.io.atomic import atomic_path, write_json_atomic
+    from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, foxglove_available
+    from seeknav.mission.landmark import Landmark, LandmarkMission, LandmarkMissionConfig
+    from seeknav.mission.speech import make_speaker
+    from seeknav.robot import TappedRobot
+    from seeknav.sim.scenario import load_scenario
+    from seeknav.sim.simulator import Simulation
+    from seeknav.viz.ekf import ekf_figure
+    from seeknav.viz.laser import line_map_figure
+    from seeknav.viz.matches import draw_matches
+    from seeknav.viz.world import save_figure
+    from seeknav.vision.features import create_method
+    from seeknav.vision.recognition import FeatureRecognizer, train_object_model
+
+    scenario = load_scenario(scenario_name)
+    if scenario.robot.camera is None:
+        raise BadInput("the landmark mission needs a robot with a camera", source=scenario.source, field="robot.camera")
+    trained = [p for p in scenario.world.posters if p.role in ("forward", "back")]
+    roles = {p.role for p in trained}
+    if roles != {"forward", "back"}:
+        raise BadInput("the landmark mission needs forward and back landmarks", source=scenario.source,
+                       field="landmarks")
+    ensure_out_dir(out)
+    run_seed = scenario.seed if seed is None else int(seed)
+    sim = Simulation(scenario, seed=run_seed)
+    rng = np.random.default_rng(run_seed)
+    if config is None:
+        # the robot's walk calibration: the drift its walk engine is known to have
+        config = LandmarkMissionConfig(walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m)
+    # training: the robot is given one image of each landmark (the posters' textures)
+    landmarks = [
+        Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng, name=p.name),
+                                                   min_score=config.min_score))
+        for p in trained
+    ]
+    speaker = make_speaker(out / "speech", aloud=aloud, echo=echo)
+    fox = FoxgloveMcapWriter(out / "run.mcap") if foxglove_available() else None
+    last_frame: list[Any] = []
+
+    def on_scan(scan):
+        if fox is not None:
+            fox.write_scan("/scan", scan)
+
+    def on_image(frame):
+        last_frame[:] = [frame]
+        if fox is not None:
+            fox.write_image("/camera/image", frame, compressed=True)
+
+    robot = TappedRobot(sim.robot, on_scan=on_scan, on_image=on_image)
+    mission = LandmarkMission(robot, landmarks, extractor=create_method(method), speaker=speaker, config=config,
+                              rng=rng, initial_pose=scenario.robot.start)
+    started = time.perf_counter()
+    truth_path = []
+    spoken = 0
+    dt = 0.1
+    try:
+        if fox is not None:
+            fox.open()
+            fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser)
+        with progress(max_time, f"demo {scenario.name}", enabled=show_progress) as update:
+            while mission.tick() == "running" and sim.time < max_time:
+                robot.step(dt)
+                truth_path.append(sim.truth.pose())
+                if fox is not None:
+                    stamp, pose, _ = mission.poses[-1]
+                    fox.write_transform("/tf", stamp, "map", "base_link", pose)
+                    for u in speaker.log[spoken:]:
+                        fox.write_log("/speech", u.stamp, u.text)
+                    spoken = len(speaker.log)
+                    seen = mission.sightings.get(mission.target or "")
+                    if last_frame and seen is not None and seen.stamp == last_frame[0].stamp:
+                        det = ImageDetection.from_detection(seen.detection, label=seen.name)
+                        if det is not None:
+                            fox.write_detections("/camera/detections", seen.stamp, [det])
+                update(sim.time)
+        if fox is not None:
+            for u in speaker.log[spoken:]:
+                fox.write_log("/speech", u.stamp, u.text)
+            fox.write_poses("/trajectory/estimate", sim.time, [p for _, p, _ in mission.poses])
+            fox.write_poses("/trajectory/truth", sim.time, truth_path)
+            fox.close()
+    except BaseException:
+        if fox is not None and fox.is_open:
+            fox.abort()
+        raise
+    wall = time.perf_counter() - started
+    if mission.status == "running":
+        mission.status = "failed"
+        mission.trace.append(type(mission.trace[0])(sim.time, mission.state, "timeout", f"{max_time:g} s"))
+
+    # ---------------------------------------------------------------- report and pictures
+    world = scenario.world
+    found = []
+    for lm in (*mission.ekf.retired, *mission.ekf.landmarks):
+        if lm.label is None:
+            continue
+        true = world.poster(lm.label).center[:2]
+        found.append({
+            "name": lm.label,
+            "role": mission.landmarks[lm.label].role,
+            "estimated": [round(float(v), 4) for v in lm.position],
+            "true": [round(float(v), 4) for v in true],
+            "error_m": round(float(np.linalg.norm(lm.position - true)), 4),
+            "visited": lm.label in mission.visited,
+        })
+    fig = ekf_figure(
+        mission.ekf,
+        estimate=[p for _, p, _ in mission.poses],
+        truth=truth_path,
+        true_landmarks={p.name: p.center[:2] for p in trained},
+        world=world,
+        pose_covariances=[c for _, _, c in mission.poses],
+        pose_ellipses_every=50,
+        title=f"{scenario.name}: landmark mission, seed {run_seed} ({mission.status})",
+    )
+    save_figure(fig, out / "trajectory.png")
+    lines = mission.line_map.segments()
+    save_figure(line_map_figure(lines, world=world, trajectory=[p for _, p, _ in mission.poses],
+                                title=f"line map: {len(lines)} lines over the true walls"), out / "map.png")
+    recog_dir = out / "recognitions"
+    recog_dir.mkdir(exist_ok=True)
+    for name, s in mission.sightings.items():
+        model = mission.landmarks[name].recognizer.model
+        pa, pb = s.detection.matches.points(model.features, s.features)
+        picture = draw_matches(world.poster(name).texture, s.image, pa, pb, outline_b=s.detection.outline)
+        with atomic_path(recog_dir / f"{name}.png") as tmp:
+            cv2.imwrite(str(tmp), picture)
+    report = {
+        "scenario": scenario.name,
+        "seed": run_seed,
+        "method": method,
+        "success": mission.status == "succeeded",
+        "status": mission.status,
+        "landmarks": found,
+        "visited": list(mission.visited),
+        "spoken": [u.as_dict() for u in speaker.log],
+        "path_length_m": round(mission.path_length, 3),
+        "simulated_s": round(sim.time, 3),
+        "wall_time_s": round(wall, 3),
+        "bumps": sim.truth.bumps(),
+        "line_map_lines": len(lines),
+        "outputs": {
+            "trajectory": "trajectory.png",
+            "map": "map.png",
+            "recognitions": sorted(f"recognitions/{n}.png" for n in mission.sightings),
+            "trace": "trace.json",
+            **({"speech": "speech/"} if any(u.wav for u in speaker.log) else {}),
+            **({"mcap": "run.mcap"} if fox is not None else {}),
+        },
+    }
+    write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
+    write_json_atomic(out / "report.json", report)
+    return report
+
+
+def run(args: argparse.Namespace) -> int:
+    from seeknav.mission.landmark import LandmarkMissionConfig
+
+    from seeknav.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    config = LandmarkMissionConfig(turn_deg=args.turn_deg, safe_distance=args.safe_distance,
+                                   min_score=args.min_score, forward_landmarks=args.forward_landmarks,
+                                   walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m)
+    echo = None if (args.json or args.quiet) else print
+    report = run_landmark_mission(args.scenario, Path(args.out), seed=args.seed, method=args.method, config=config,
+                                  max_time=args.max_time, aloud=args.aloud, echo=echo)
     if args.json:
         print_json(report)
-        return 0
-    print(f"seeknav demo: {report['scenario']} ({report['robot']} robot, seed {report['seed']})")
-    print(f"  simulated {report['simulated_s']:.1f} s in {report['wall_time_s']:.1f} s of wall time")
-    print(f"  recorded {report['scans']} laser scans and {report['frames']} camera frames into {out / 'bag'}")
-    print(f"  odometry drifted {report['odometry_error_m']:.3f} m from the true path")
-    print(f"  pictures: {out / 'world.png'}, {out / 'camera.png'}")
-    return 0
+    else:
+        print(f"seeknav demo: {report['scenario']} (seed {report['seed']}): "
+              f"{'success' if report['success'] else 'failed'} after {report['simulated_s']:.1f} s simulated "
+              f"({report['wall_time_s']:.1f} s wall), {report['path_length_m']:.2f} m walked")
+        for lm in report["landmarks"]:
+            print(f"  {lm['name']:<4} ({lm['role']}): estimated {lm['estimated']}, true {lm['true']}, "
+                  f"error {100 * lm['error_m']:.1f} cm")
+        print(f"  pictures: {args.out}/trajectory.png, map.png, recognitions/; report: {args.out}/report.json")
+    return 0 if report["success"] else 1

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import matplotlib
 
@@ -17,6 +17,10 @@ from seeknav.laser.lines import LineSegment  # noqa: E402
 __all__ = ["trajectories_figure", "line_map_figure"]
 
 _COLORS = {"laser": "tab:blue", "wheel": "tab:orange", "reference": "black"}
+
+
+if TYPE_CHECKING:
+    from seeknav.sim.world import World
 
 
 def trajectories_figure(trajectories: Mapping[str, Sequence[Pose2]], *, title: str = "",
@@ -42,11 +46,20 @@ def trajectories_figure(trajectories: Mapping[str, Sequence[Pose2]], *, title: s
     return fig
 
 
-def line_map_figure(lines: Sequence[LineSegment], *, title: str = "", trajectory: Sequence[Pose2] = ()) -> Figure:
-    """Line segments of a map (their end points) and the robot's path."""
+def line_map_figure(lines: Sequence[LineSegment], *, title: str = "", trajectory: Sequence[Pose2] = (),
+                    world: "World | None" = None) -> Figure:
+    """Line segments of a map (their end points) and the robot's path, over the true walls of a
+    simulated ``world`` (drawn faintly) when one is given."""
     fig, ax = plt.subplots(figsize=(8, 8), dpi=100)
+    if world is not None:
+        from seeknav.viz.world import draw_world
+
+        draw_world(ax, world)
+        for artist in (*ax.lines, *ax.patches, *ax.texts):
+            artist.set_alpha(0.25)
     for line in lines:
-        ax.plot([line.start[0], line.end[0]], [line.start[1], line.end[1]], color="black", lw=1.0)
+        ax.plot([line.start[0], line.end[0]], [line.start[1], line.end[1]],
+                color="black" if world is None else "tab:red", lw=1.0 if world is None else 2.0)
     if trajectory:
         xy = np.array([[p.x, p.y] for p in trajectory])
         ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=0.8, alpha=0.7, label="robot path")

@@ -1,0 +1,477 @@
+"""The humanoid landmark mission (the humanoid paper's Algorithm 4), as non-blocking ticks.
+
+The robot looks for a forward landmark with its recognizer. Nothing recognized: it says so,
+turns right by ``turn_deg`` and looks again; after a full turn with nothing it gives up. A
+landmark recognized (score >= N): it builds the line map of what the laser sees, locates the
+landmark by the laser range along the camera bearing (so only recognized objects become
+landmarks), adds it to EKF-SLAM, and walks to it with the fractional-order heading controller,
+checking that it stays in view, until the safe distance; then it turns right and looks for
+the next. After ``forward_landmarks`` forward landmarks it turns around and walks back to a
+back landmark. Every action is spoken.
+
+:class:`LandmarkMission` uses only the :class:`~seeknav.robot.Robot` interface, never ground
+truth; each :meth:`LandmarkMission.tick` reads the sensors, decides, commands, and returns at
+once. The caller lets time pass: ``while mission.tick() == "running": robot.step(dt)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seeknav.control.fractional import FractionalPID
+from seeknav.errors import SeeknavError
+from seeknav.geometry import Pose2, wrap_angle
+from seeknav.laser.linemap import LineMap
+from seeknav.laser.lines import extract_lines
+from seeknav.mission.speech import TextSpeaker
+from seeknav.robot import CameraFrame, Robot
+from seeknav.sensors.laser import LaserScan
+from seeknav.slam.ekf import EkfSlam, WalkMotionModel
+from seeknav.slam.errors import TargetNotLocalized
+from seeknav.slam.target import locate_target
+from seeknav.vision.features import FeatureMethod, Features
+from seeknav.vision.recognition import Detection, FeatureRecognizer
+
+__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "TraceEvent", "Sighting", "LINES"]
+
+Status = Literal["running", "succeeded", "failed"]
+Role = Literal["forward", "back"]
+
+LINES = {
+    "hello": "Hello, I am NAO, experiment begins, my following task is to find target object.",
+    "no_object": "No object, turn right, keep searching.",
+    "building_map": "Building map.",
+    "found": "Object found, moving forward.",
+    "too_close": "Too close, turn right, keep searching.",
+    "forward_ends": "Forward ends, go back.",
+    "ends": "Experiment ends, thanks.",
+    "none_found": "No object found, experiment ends, thanks.",
+}
+"""What the robot says, as the paper's experiment has it."""
+
+
+@dataclass(frozen=True, slots=True)
+class LandmarkMissionConfig:
+    """Every parameter of the mission (SI units; degrees only in ``*_deg`` names).
+
+    Parameters
+    ----------
+    turn_deg
+        How far to turn right between two looks (the paper: 40 degrees).
+    safe_distance
+        Stop this far from the landmark, metres (the paper: 0.30 m).
+    min_score
+        Two-way matches that make a landmark recognized (the paper's N = 5).
+    total_landmarks, forward_landmarks
+        The paper's T1 (all landmarks) and T2 (forward landmarks before going back).
+    walk_speed, max_turn_rate
+        Forward walk speed (m/s) and turn-rate bound (rad/s) while approaching.
+    recognition_period
+        Seconds between two recognitions while walking (looking costs time).
+    lost_after
+        Seconds without recognizing the landmark, while still farther than ``near_distance``,
+        after which the robot stops and looks again.
+    near_distance
+        Closer than this (metres) the landmark fills the view and the walk goes on the EKF
+        estimate alone.
+    map_every
+        Metres walked between two line-map updates.
+    closer_step
+        Metres walked towards a landmark that is recognized but out of the laser's reach.
+    body_radius, clearance
+        The robot's radius and the gap it keeps from obstacles the laser sees while walking,
+        metres; when the way to the landmark is blocked it walks around (the nearest free
+        heading, in 15-degree steps).
+    walk_drift_deg_per_m
+        The walk's systematic heading drift as a calibration measured it (degrees per metre,
+        counter-clockwise positive); the motion model of EKF-SLAM expects it.
+    controller
+        Gains and orders of the fractional-order PI^lambda D^mu heading controller.
+    """
+
+    turn_deg: float = 40.0
+    safe_distance: float = 0.30
+    min_score: int = 5
+    total_landmarks: int = 3
+    forward_landmarks: int = 2
+    walk_speed: float = 0.14
+    max_turn_rate: float = 0.5
+    recognition_period: float = 1.0
+    lost_after: float = 6.0
+    near_distance: float = 0.8
+    map_every: float = 0.5
+    closer_step: float = 0.5
+    body_radius: float = 0.2
+    clearance: float = 0.06
+    walk_drift_deg_per_m: float = 0.0
+    controller: Mapping[str, float] = field(
+        default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
+    )
+
+    def __post_init__(self) -> None:
+        if not 0 < self.turn_deg < 360:
+            raise ValueError(f"turn_deg must be in (0, 360), got {self.turn_deg}")
+        if not self.safe_distance > 0:
+            raise ValueError(f"safe_distance must be > 0, got {self.safe_distance}")
+        if self.min_score < 1:
+            raise ValueError(f"min_score must be >= 1, got {self.min_score}")
+        if not 1 <= self.forward_landmarks <= self.total_landmarks:
+            raise ValueError("need 1 <= forward_landmarks <= total_landmarks")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Landmark:
+    """A landmark the robot was trained to recognize: its name, role and recognizer."""
+
+    name: str
+    role: Role
+    recognizer: FeatureRecognizer
+
+
+@dataclass(frozen=True, slots=True)
+class TraceEvent:
+    """One line of the mission's tick-by-tick trace."""
+
+    stamp: float
+    state: str
+    event: str
+    detail: str = ""
+
+    def as_dict(self) -> dict:
+        return {"t": round(self.stamp, 3), "state": self.state, "event": self.event,
+                **({"detail": self.detail} if self.detail else {})}
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Sighting:
+    """A recognition of a landmark in one camera frame (the best one of each landmark is kept
+    for the report's pictures)."""
+
+    stamp: float
+    name: str
+    detection: Detection
+    image: NDArray[np.uint8]
+    features: Features
+
+
+class LandmarkMission:
+    """The landmark mission over a :class:`~seeknav.robot.Robot`.
+
+    Parameters
+    ----------
+    robot
+        The robot (simulator, replay or hardware); only its interface is used.
+    landmarks
+        The trained landmarks, forward and back.
+    extractor
+        The feature method that the recognizers' models were trained with; scene features are
+        extracted once per frame and matched against every landmark.
+    speaker
+        Where the robot's lines go.
+    config
+        Mission parameters.
+    rng
+        Seeds the homography fits.
+    initial_pose
+        The robot's starting ``map_T_base`` if it is known (as a ROS user sets an initial
+        pose); by default the map frame is where the robot starts.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        landmarks: Sequence[Landmark],
+        *,
+        extractor: FeatureMethod,
+        speaker: TextSpeaker | None = None,
+        config: LandmarkMissionConfig | None = None,
+        rng: np.random.Generator,
+        initial_pose: Pose2 = Pose2(),
+    ) -> None:
+        if robot.camera is None:
+            raise SeeknavError("the landmark mission needs a robot with a camera")
+        self.robot = robot
+        self.landmarks = {lm.name: lm for lm in landmarks}
+        if len(self.landmarks) != len(landmarks):
+            raise ValueError("landmark names must be unique")
+        if not any(lm.role == "forward" for lm in landmarks) or not any(lm.role == "back" for lm in landmarks):
+            raise ValueError("the mission needs at least one forward and one back landmark")
+        self.extractor = extractor
+        self.speaker = speaker or TextSpeaker()
+        self.config = config or LandmarkMissionConfig()
+        self.rng = rng
+        motion = WalkMotionModel(heading_drift_per_m=math.radians(self.config.walk_drift_deg_per_m))
+        self.ekf = EkfSlam(motion, initial_pose=initial_pose, new_landmarks="labelled")
+        self.line_map = LineMap()
+        self.trace: list[TraceEvent] = []
+        self.sightings: dict[str, Sighting] = {}
+        self.poses: list[tuple[float, Pose2, NDArray[np.float64]]] = []
+        self.visited: list[str] = []
+        self.status: Status = "running"
+        self.phase: Role = "forward"
+        self.state = "start"
+        self.target: str | None = None
+        self._landmark_ids: dict[str, int] = {}
+        self._odom: Pose2 | None = None
+        self._path_length = 0.0
+        self._scan: LaserScan | None = None
+        self._searched = 0.0  # radians turned since the last sighting
+        self._turn_start: float | None = None
+        self._after_motion = "search"
+        self._announced: str | None = None
+        self._last_seen = 0.0
+        self._last_look = -math.inf
+        self._walked_since_map = math.inf
+        self._frames_seen_in_state = 0
+        c = self.config.controller
+        self._heading = FractionalPID(kp=c["kp"], ki=c["ki"], kd=c["kd"], lam=c["lam"], mu=c["mu"],
+                                      dt=0.1, memory=50, output_limit=self.config.max_turn_rate)
+
+    # ------------------------------------------------------------------ reading the robot
+    @property
+    def pose(self) -> Pose2:
+        """The EKF's ``map_T_base`` (the map frame is where the robot started)."""
+        return self.ekf.pose
+
+    @property
+    def path_length(self) -> float:
+        """Metres walked, by odometry."""
+        return self._path_length
+
+    def _sense(self) -> tuple[LaserScan | None, CameraFrame | None]:
+        odom = self.robot.odometry().odom_T_base
+        if self._odom is not None:
+            step = self._odom.between(odom)
+            if step.x or step.y or step.theta:
+                walked = math.hypot(step.x, step.y)
+                # odometry reports the walk as planned: the calibrated drift is in the model
+                self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
+                self._path_length += walked
+                self._walked_since_map += walked
+                if self._turn_start is not None:
+                    self._searched += abs(step.theta) if step.theta < 0 else 0.0
+        self._odom = odom
+        self.poses.append((self.robot.now(), self.ekf.pose, self.ekf.pose_covariance))
+        scan = self.robot.latest_scan()
+        if scan is not None:
+            self._scan = scan
+        return scan, self.robot.latest_image()
+
+    # ------------------------------------------------------------------ helpers
+    def _say(self, key: str) -> None:
+        self.speaker.say(LINES[key], stamp=self.robot.now())
+        self._log("say", LINES[key])
+
+    def _log(self, event: str, detail: str = "") -> None:
+        self.trace.append(TraceEvent(self.robot.now(), self.state, event, detail))
+
+    def _enter(self, state: str) -> None:
+        self.state = state
+        self._frames_seen_in_state = 0
+        self._log("enter")
+
+    def _candidates(self) -> list[Landmark]:
+        return [lm for lm in self.landmarks.values() if lm.role == self.phase and lm.name not in self.visited]
+
+    def _recognize(self, frame: CameraFrame, names: Sequence[str]) -> tuple[str, Detection] | None:
+        """The best-scoring recognized landmark among ``names`` in ``frame``, with an outline."""
+        features = self.extractor.detect_and_describe(frame.image)
+        best: tuple[str, Detection] | None = None
+        for name in names:
+            det = self.landmarks[name].recognizer.detect_features(features, rng=self.rng)
+            if det.found and det.outline is not None and (best is None or det.score > best[1].score):
+                best = (name, det)
+        if best is not None:
+            name, det = best
+            kept = self.sightings.get(name)
+            if kept is None or det.score > kept.detection.score:
+                self.sightings[name] = Sighting(frame.stamp, name, det, frame.image, features)
+            self._log("recognized", f"{name} score {det.score}")
+        return best
+
+    def _observe(self, name: str, det: Detection, frame: CameraFrame) -> bool:
+        """Locate a recognized landmark with the laser and update EKF-SLAM; False without a fix."""
+        if self._scan is None or abs(self._scan.stamp - frame.stamp) > 0.25:
+            return False
+        try:
+            located = locate_target(det.outline, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
+                                    label=name)
+        except (TargetNotLocalized, ValueError) as exc:
+            self._log("no-laser-fix", f"{name}: {exc}")
+            return False
+        result = self.ekf.update([located.observation])
+        for new in result.new:
+            self._landmark_ids[name] = new.landmark_id
+        return True
+
+    def _build_map(self) -> None:
+        if self._scan is None:
+            return
+        lines = extract_lines(self._scan)
+        self.line_map.integrate(lines, self.pose @ self.robot.base_T_laser,
+                                pose_covariance=self.ekf.pose_covariance)
+        self._walked_since_map = 0.0
+
+    def _start_motion(self, step: Pose2, next_state: str, *, turning: bool = False) -> None:
+        """Walk ``step`` (in the robot's frame), then enter ``next_state``; ``turning`` counts
+        the turn towards the full search turn."""
+        self.robot.command_step(step)
+        self._turn_start = self.robot.now() if turning else None
+        self._after_motion = next_state
+        self._enter("moving")
+
+    def _landmark_position(self, name: str) -> NDArray[np.float64] | None:
+        lid = self._landmark_ids.get(name)
+        if lid is None:
+            return None
+        return self.ekf.landmark(lid).position
+
+    def _finish(self, status: Status, key: str) -> None:
+        self.robot.stop()
+        self._say(key)
+        self.status = status
+        self._enter("done")
+
+    # ------------------------------------------------------------------ the behaviour
+    def tick(self) -> Status:
+        """One control step: sense, decide, command. Never blocks."""
+        if self.status != "running":
+            return self.status
+        scan, frame = self._sense()
+        handler = getattr(self, f"_tick_{self.state}")
+        handler(scan, frame)
+        return self.status
+
+    def _tick_start(self, scan, frame) -> None:
+        self._say("hello")
+        self._enter("search")
+
+    def _tick_moving(self, scan, frame) -> None:
+        if self.robot.is_moving():
+            return
+        self._turn_start = None
+        self._enter(self._after_motion)
+
+    def _tick_search(self, scan, frame) -> None:
+        if frame is None:
+            return
+        self._frames_seen_in_state += 1
+        if self._frames_seen_in_state < 2:  # let the image settle after a motion
+            return
+        names = [lm.name for lm in self._candidates()]
+        hit = self._recognize(frame, names)
+        if hit is None:
+            if self._searched + math.radians(self.config.turn_deg) > 2 * math.pi + 1e-6:
+                self._finish("failed", "none_found")
+                return
+            self._say("no_object")
+            self._start_motion(Pose2(0.0, 0.0, -math.radians(self.config.turn_deg)), "search", turning=True)
+            return
+        name, det = hit
+        self._searched = 0.0
+        if self._announced != name:
+            self._announced = name
+            self._say("building_map")
+            self._build_map()
+            self._say("found")
+        if not self._observe(name, det, frame):
+            # recognized but out of the laser's reach (or hidden from it): walk closer along
+            # the camera bearing of the outline's centre, then look again
+            centre = det.outline.mean(axis=0)
+            bearing = float(frame.camera.bearing(centre[0], centre[1]))
+            self._log("closer", f"{name} at {math.degrees(bearing):+.0f} deg")
+            self._start_motion(Pose2(self.config.closer_step, 0.0, bearing), "search")
+            return
+        self.target = name
+        self._last_seen = self._last_look = self.robot.now()
+        self._heading.reset()
+        self._enter("approach")
+
+    def _tick_approach(self, scan, frame) -> None:
+        assert self.target is not None
+        now = self.robot.now()
+        target = self._landmark_position(self.target)
+        if target is None:
+            self._enter("search")
+            return
+        pose = self.pose
+        dx, dy = target[0] - pose.x, target[1] - pose.y
+        distance = math.hypot(dx, dy)
+        if frame is not None and now - self._last_look >= self.config.recognition_period:
+            self._last_look = now
+            hit = self._recognize(frame, [self.target])
+            if hit is not None:
+                self._last_seen = now
+                self._observe(self.target, hit[1], frame)
+        if distance <= self.config.safe_distance + 1e-3:
+            self._arrived()
+            return
+        if distance > self.config.near_distance and now - self._last_seen > self.config.lost_after:
+            self.robot.stop()
+            self._log("lost", self.target)
+            self.target = None
+            self._enter("search")
+            return
+        if self._walked_since_map >= self.config.map_every:
+            self._build_map()
+        wanted = float(wrap_angle(math.atan2(dy, dx) - pose.theta))
+        error = self._free_heading(wanted, distance)
+        w = self._heading.update(error)
+        v = self.config.walk_speed * max(0.0, math.cos(error)) if abs(error) < math.radians(45) else 0.0
+        v = min(v, max(0.02, distance - self.config.safe_distance))
+        self.robot.command_velocity(v, w)
+
+    def _free_heading(self, bearing: float, distance: float) -> float:
+        """The heading (relative to the robot, radians) nearest to ``bearing`` along which the
+        corridor of the robot's width is free for the next stretch, from the latest scan.
+
+        Points near the landmark itself (within ``safe_distance`` of the way's end) do not
+        block: the robot walks up to it.
+        """
+        if self._scan is None:
+            return bearing
+        points = self.robot.base_T_laser.transform_points(self._scan.points())
+        if points.size == 0:
+            return bearing
+        half_width = self.config.body_radius + self.config.clearance
+        reach = min(0.8, max(0.0, distance - self.config.safe_distance - 0.1))
+        if reach <= 0.05:
+            return bearing
+        for offset in np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90]):
+            h = bearing + offset
+            c, s_ = math.cos(h), math.sin(h)
+            along = points[:, 0] * c + points[:, 1] * s_
+            across = -points[:, 0] * s_ + points[:, 1] * c
+            if not np.any((along > 0.0) & (along < reach + self.config.body_radius) & (np.abs(across) < half_width)):
+                if offset:
+                    self._log("detour", f"{math.degrees(offset):+.0f} deg")
+                return float(wrap_angle(h))
+        return bearing
+
+    def _arrived(self) -> None:
+        assert self.target is not None
+        self.robot.stop()
+        self.visited.append(self.target)
+        self._log("arrived", self.target)
+        lid = self._landmark_ids.get(self.target)
+        if lid is not None:
+            self.ekf.retire(lid)  # dynamic landmarks: the way back uses others
+        self.target = None
+        done_forward = sum(self.landmarks[n].role == "forward" for n in self.visited)
+        if self.phase == "back":
+            self._finish("succeeded", "ends")
+            return
+        if done_forward >= min(self.config.forward_landmarks, sum(lm.role == "forward" for lm in self.landmarks.values())):
+            self._say("forward_ends")
+            self.phase = "back"
+            self._searched = 0.0
+            self._start_motion(Pose2(0.0, 0.0, math.pi), "search", turning=True)
+            return
+        self._say("too_close")
+        self._searched = 0.0
+        self._start_motion(Pose2(0.0, 0.0, -math.radians(self.config.turn_deg)), "search", turning=True)

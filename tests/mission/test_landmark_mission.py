@@ -1,0 +1,124 @@
+import ast
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import seeknav.mission.landmark as landmark_module
+from seeknav.mission.landmark import LINES, Landmark, LandmarkMission, LandmarkMissionConfig
+from seeknav.mission.speech import TextSpeaker
+from seeknav.robot import TappedRobot
+from seeknav.sim import Simulation, load_scenario, parse_scenario
+from seeknav.vision.features import create_method
+from seeknav.vision.recognition import FeatureRecognizer, train_object_model
+
+
+def trained(scenario, rng):
+    return [
+        Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method="harris-sift", rng=rng)))
+        for p in scenario.world.posters
+        if p.role in ("forward", "back")
+    ]
+
+
+def run(scenario, seed, *, max_time=300.0, config=None):
+    sim = Simulation(scenario, seed=seed)
+    rng = np.random.default_rng(seed)
+    seen = {"scans": 0, "frames": 0}
+    robot = TappedRobot(sim.robot, on_scan=lambda s: seen.__setitem__("scans", seen["scans"] + 1),
+                        on_image=lambda f: seen.__setitem__("frames", seen["frames"] + 1))
+    speaker = TextSpeaker()
+    mission = LandmarkMission(robot, trained(scenario, rng), extractor=create_method("harris-sift"), speaker=speaker,
+                              config=config or LandmarkMissionConfig(walk_drift_deg_per_m=3.0), rng=rng,
+                              initial_pose=scenario.robot.start)
+    while mission.tick() == "running" and sim.time < max_time:
+        robot.step(0.1)
+    return mission, speaker, sim, seen
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return run(load_scenario("nao-three-landmarks"), 7)
+
+
+def test_the_mission_follows_the_papers_flow(default_run):
+    mission, speaker, sim, seen = default_run
+    assert mission.status == "succeeded"
+    assert mission.visited == ["F1", "F2", "B"]
+    said = [u.text for u in speaker.log]
+    assert said[0] == LINES["hello"] and said[-1] == LINES["ends"]
+    # the found/approach/too-close cycle, in order: the first forward landmark, the second, then back
+    key = ("building_map", "found", "too_close", "forward_ends", "ends")
+    wanted = [LINES[k] for k in ("building_map", "found", "too_close", "building_map", "found", "forward_ends",
+                                 "building_map", "found", "ends")]
+    assert [t for t in said if t in {LINES[k] for k in key}] == wanted
+    stamps = [u.stamp for u in speaker.log]
+    assert stamps == sorted(stamps)
+    # the trace records every state change and utterance, in time order
+    assert [e.stamp for e in mission.trace] == sorted(e.stamp for e in mission.trace)
+    assert {"search", "approach", "moving", "done"} <= {e.state for e in mission.trace}
+    assert seen["scans"] > 100 and seen["frames"] > 10
+
+
+def test_landmarks_are_where_the_laser_put_them(default_run):
+    mission, _, sim, _ = default_run
+    world = sim.scenario.world
+    estimates = {lm.label: lm.position for lm in (*mission.ekf.retired, *mission.ekf.landmarks)}
+    assert set(estimates) == {"F1", "F2", "B"}
+    # F1, seen from the start, is located to a few centimetres; later ones carry the walk's drift
+    assert np.linalg.norm(estimates["F1"] - world.poster("F1").center[:2]) < 0.08
+    for name in ("F2", "B"):
+        assert np.linalg.norm(estimates[name] - world.poster(name).center[:2]) < 0.8
+    # it stopped at the safe distance of the back landmark, by the truth
+    b = world.poster("B").center[:2]
+    assert np.linalg.norm(sim.truth.pose().translation - b) < 0.30 + 0.15
+    assert sim.truth.bumps() == 0
+
+
+def test_the_robot_gives_up_after_a_full_turn_when_no_landmark_is_visible():
+    text = """
+name: blind
+world:
+  walls:
+    - {polyline: [[0, 0], [4, 0], [4, 4], [0, 4]], closed: true}
+    - {polyline: [[5, 0], [7, 0], [7, 2], [5, 2]], closed: true}
+landmarks:   # both outside the robot's room
+  - {name: F1, role: forward, texture: graf.png, center: [6, 1], facing_deg: 0, width: 0.6}
+  - {name: B, role: back, texture: bikes.png, center: [6.5, 1], facing_deg: 90, width: 0.6}
+robot:
+  kind: humanoid
+  start: {x: 2, y: 2, theta_deg: 0}
+  camera: {model: nao}
+"""
+    mission, speaker, sim, _ = run(parse_scenario(text), 3, max_time=60.0)
+    said = [u.text for u in speaker.log]
+    assert mission.status == "failed"
+    assert said[-1] == LINES["none_found"]
+    turns = said.count(LINES["no_object"])
+    assert turns == math.floor(360 / 40) - 1  # the ninth look completes the full turn
+    # eight right turns of 40 degrees, in place: it ends facing 320 degrees clockwise of its start
+    assert math.degrees(sim.truth.pose().theta) == pytest.approx(40.0, abs=10.0)
+    assert sim.truth.pose().distance_to(sim.scenario.robot.start) < 0.05
+
+
+def test_the_mission_module_never_touches_the_simulator():
+    """The mission sees only the Robot interface: it imports nothing from seeknav.sim."""
+    tree = ast.parse(Path(landmark_module.__file__).read_text())
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not any(m and m.startswith("seeknav.sim") for m in imported)
+
+
+def test_the_tapped_robot_has_no_ground_truth():
+    sim = Simulation(load_scenario("nao-three-landmarks"))
+    robot = TappedRobot(sim.robot)
+    for name in ("truth", "_sim", "pose", "world", "scenario"):
+        assert not hasattr(robot, name)
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError):
+        LandmarkMissionConfig(turn_deg=0)
+    with pytest.raises(ValueError):
+        LandmarkMissionConfig(forward_landmarks=4, total_landmarks=3)
