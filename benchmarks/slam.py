@@ -1,0 +1,245 @@
+"""Grid SLAM on real logs: seeknav's pose-graph SLAM against the corrected Radish poses.
+
+The Radish *corrected* CARMEN logs (``$SEEKNAV_DATA/laser/radish_corrected``) carry the
+SLAM-corrected pose as their odometry (PROVENANCE.md), so the odometry is first corrupted
+with a seeded noise model and written as a new log; ``seeknav slam`` (the same code path as
+the command, :func:`seeknav.cli.slam.run_slam`) runs on that log, and its trajectory is
+measured against the corrected poses with :func:`seeknav.slam.metrics.evaluate_trajectory`
+(Kümmerle et al. 2009 relative error over consecutive pairs, *local*, and 1000 random pairs,
+*global*; the ATE after SE(2) alignment). Poses are matched by scan index (some logs repeat
+their stamps). The corrupted odometry, measured the same way, is the floor to beat.
+
+Noise model (per step between consecutive scans, reference increment ``(dx, dy, dth)`` in the
+previous base frame, ``d = hypot(dx, dy)``; one ``numpy`` Generator seeded by ``--seed``)::
+
+    scale      = 1 + SCALE_BIAS + N(0, SCALE_NOISE)              SCALE_BIAS = 5 %, SCALE_NOISE = 1 %
+    dx', dy'   = scale * (dx, dy) + N(0, XY_NOISE^2 * d)          XY_NOISE = 0.01 m per sqrt(m)
+    dth'       = (1 + TURN_BIAS) * dth + HEADING_DRIFT * d
+                 + N(0, TH_NOISE_M^2 * d + TH_NOISE_RAD^2 * |dth|)
+                                                                  TURN_BIAS = 2 %, HEADING_DRIFT = 1.5 deg/m,
+                                                                  TH_NOISE_M = 0.5 deg per sqrt(m),
+                                                                  TH_NOISE_RAD = 2 deg per sqrt(rad)
+
+The Mines URG-04LX log (raw wheel odometry, no reference) gives the map picture
+(``results/slam.mines.png``) and the loop closures found. The pose graphs ``intel.g2o`` and
+``CSAIL.g2o`` give the back end's final chi-square and time beside GTSAM's plain
+Levenberg-Marquardt (the rows of ``benchmarks/posegraph.py``).
+
+Runs on one thread. Writes ``benchmarks/results/slam.json`` and ``slam.md``.
+
+Usage::
+
+    .venv/bin/python benchmarks/slam.py [--seed 0] [--logs intel,csail] [--max-scans N]
+"""
+
+from __future__ import annotations
+
+import common  # noqa: F401  (one thread; before numpy)
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import shutil  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from common import RESULTS_DIR, machine, write_result  # noqa: E402
+from seeknav.cli.slam import run_slam  # noqa: E402
+from seeknav.data import data_path  # noqa: E402
+from seeknav.geometry import Pose2  # noqa: E402
+from seeknav.io.atomic import write_text_atomic  # noqa: E402
+from seeknav.io.carmen import format_flaser  # noqa: E402
+from seeknav.io.laserlog import read_laser_log  # noqa: E402
+from seeknav.io.tum import read_tum  # noqa: E402
+from seeknav.slam.metrics import evaluate_trajectory  # noqa: E402
+
+RADISH = ("intel", "acapulco", "belgioioso", "csail", "freiburg-101", "orebro", "seattle")
+NOISE = {
+    "SCALE_BIAS": 0.05, "SCALE_NOISE": 0.01, "XY_NOISE_m_per_sqrt_m": 0.01, "TURN_BIAS": 0.02,
+    "HEADING_DRIFT_deg_per_m": 1.5, "TH_NOISE_deg_per_sqrt_m": 0.5, "TH_NOISE_deg_per_sqrt_rad": 2.0,
+}
+TARGETS = {"intel_local_m": 0.02, "intel_local_deg": 0.5, "intel_global_m": 0.10, "other_local_m": 0.04,
+           "ms_per_scan": 15.0, "peak_memory_mb": 2048.0}
+
+
+def corrupt(reference: list[Pose2], rng: np.random.Generator) -> list[Pose2]:
+    """The corrupted odometry of the module docstring, starting at the first reference pose."""
+    n = NOISE
+    drift = math.radians(n["HEADING_DRIFT_deg_per_m"])
+    th_m = math.radians(n["TH_NOISE_deg_per_sqrt_m"])
+    th_rad = math.radians(n["TH_NOISE_deg_per_sqrt_rad"])
+    out = [reference[0]]
+    for a, b in zip(reference[:-1], reference[1:]):
+        inc = a.between(b)
+        d = math.hypot(inc.x, inc.y)
+        scale = 1.0 + n["SCALE_BIAS"] + rng.normal(0.0, n["SCALE_NOISE"])
+        xy = scale * np.array([inc.x, inc.y]) + rng.normal(0.0, n["XY_NOISE_m_per_sqrt_m"] * math.sqrt(d), size=2)
+        th = ((1.0 + n["TURN_BIAS"]) * inc.theta + drift * d
+              + rng.normal(0.0, math.sqrt(th_m**2 * d + th_rad**2 * abs(inc.theta))))
+        out.append(out[-1] @ Pose2(xy[0], xy[1], th))
+    return out
+
+
+def write_corrupted_log(name: str, path: Path, rng: np.random.Generator, max_scans: int | None):
+    """The Radish log with its odometry corrupted (FLASER lines only); returns the reference
+    poses and the corrupted odometry."""
+    recs = list(read_laser_log(data_path("laser", "radish_corrected", f"{name}-corrected.log.gz")))
+    if max_scans:
+        recs = recs[:max_scans]
+    ref = [r.logged_pose for r in recs]
+    odo = corrupt(ref, rng)
+    offset = recs[0].base_T_laser.x
+    lines = [f"# {name}: odometry corrupted by seeknav benchmarks/slam.py", f"PARAM robot_frontlaser_offset {offset:.6f}",
+             f"PARAM robot_front_laser_max {recs[0].scan.range_max:.6f}"]
+    for r, o in zip(recs, odo):
+        lines.append(format_flaser(r.scan, r.logged_pose @ r.base_T_laser, o))
+    write_text_atomic(path, "\n".join(lines) + "\n")
+    return ref, odo
+
+
+def _errors(estimate, reference, seed: int) -> dict:
+    idx = np.arange(len(reference), dtype=float)
+    e = evaluate_trajectory(idx, estimate, idx, reference, rng=np.random.default_rng(seed))
+    return {"local_m": e.local_translation_m.mean, "local_m_std": e.local_translation_m.std,
+            "local_deg": e.local_rotation_deg.mean, "local_deg_std": e.local_rotation_deg.std,
+            "global_m": e.global_translation_m.mean, "global_m_std": e.global_translation_m.std,
+            "global_deg": e.global_rotation_deg.mean, "ate_rmse_m": e.ate_rmse_m}
+
+
+def run_radish(name: str, seed: int, work: Path, max_scans: int | None) -> dict:
+    rng = np.random.default_rng([seed, RADISH.index(name) if name in RADISH else 99])
+    log = work / f"{name}-corrupted.log"
+    ref, odo = write_corrupted_log(name, log, rng, max_scans)
+    report = run_slam(log, work / name, method="graph", seed=seed, show_progress=False)
+    _, est = read_tum(work / name / "trajectory.tum")
+    if len(est) != len(ref):
+        raise RuntimeError(f"{name}: {len(est)} poses for {len(ref)} scans")
+    return {"scans": len(ref), "odometry": _errors(odo, ref, seed), "graph": _errors(est, ref, seed),
+            "ms_per_scan": 1e3 * report["mean_s_per_scan"], "wall_time_s": report["wall_time_s"],
+            "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"]}
+
+
+def run_mines(work: Path, max_scans: int | None) -> dict:
+    report = run_slam(data_path("laser", "urg04lx_mines", "exp2.dat"), work / "mines", method="graph",
+                      max_scans=max_scans, show_progress=False)
+    RESULTS_DIR.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(work / "mines" / "map.png", RESULTS_DIR / "slam.mines.png")
+    return {"scans": report["scans"], "ms_per_scan": 1e3 * report["mean_s_per_scan"],
+            "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"], "map_picture": "slam.mines.png"}
+
+
+def run_g2o() -> list[dict]:
+    from posegraph import gtsam_plain
+
+    from seeknav.io.g2o import read_g2o
+    from seeknav.slam.posegraph import chi2, optimize
+
+    rows = []
+    for name in ("intel", "CSAIL"):
+        graph = read_g2o(data_path("laser", "posegraph_g2o", f"{name}.g2o"))
+        r = optimize(graph, robust="gnc")
+        poses, seconds = gtsam_plain(graph)
+        rows.append({"graph": name, "nodes": len(graph.nodes), "edges": len(graph.edges), "initial_chi2": r.initial_chi2,
+                     "seeknav_chi2": r.final_chi2, "seeknav_s": r.seconds, "gtsam_lm_chi2": chi2(graph, poses),
+                     "gtsam_lm_s": seconds})
+    return rows
+
+
+def markdown(report: dict) -> str:
+    m = report["machine"]
+    lines = ["# Grid SLAM on real logs (seeknav graph method)", "",
+             f"Machine: {m['platform']}, {m['cpu']}, one thread. Seed {report['seed']}. "
+             "Odometry corrupted as benchmarks/slam.py documents (5 % scale bias, 1.5 deg/m heading drift, "
+             "2 % turn bias, random noise per metre and per radian). Errors against the corrected Radish poses "
+             "(a GMapping output, not independent ground truth): mean of Kümmerle's relative error, local = "
+             "consecutive scans, global = 1000 random pairs.", "",
+             "| log | scans | odometry local (cm / deg) | graph local (cm / deg) | odometry global (m) | "
+             "graph global (m) | graph ATE RMSE (m) | ms per scan | loop closures (accepted / tried) | peak memory (MB) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, r in report["radish"].items():
+        o, g, s = r["odometry"], r["graph"], r["slam"]
+        lines.append(f"| {name} | {r['scans']} | {100 * o['local_m']:.2f} / {o['local_deg']:.2f} | "
+                     f"{100 * g['local_m']:.2f} / {g['local_deg']:.2f} | {o['global_m']:.2f} | {g['global_m']:.3f} | "
+                     f"{g['ate_rmse_m']:.3f} | {r['ms_per_scan']:.1f} | {s['loop_accepted']} / {s['loop_attempts']} | "
+                     f"{r['peak_memory_mb']:.0f} |")
+    t = report["targets"]
+    lines += ["", "Targets: Intel local <= 2 cm and 0.5 deg, global <= 0.10 m; other logs local <= 4 cm; "
+              "<= 15 ms per scan; peak memory <= 2 GB.", "",
+              "| target | value | met |", "|---|---|---|"]
+    for row in report["target_check"]:
+        lines.append(f"| {row['target']} | {row['value']:.4g} (limit {row['limit']:.4g}) | {'yes' if row['met'] else 'no'} |")
+    del t
+    if "mines" in report:
+        mi = report["mines"]
+        lines += ["", "## Mines URG-04LX (exp2.dat, raw wheel odometry, no reference)", "",
+                  f"{mi['scans']} scans, {mi['ms_per_scan']:.1f} ms per scan, {mi['slam']['keyframes']} keyframes, "
+                  f"{mi['slam']['loop_accepted']} loop closures accepted of {mi['slam']['loop_attempts']} tried; "
+                  f"map: `{mi['map_picture']}`."]
+    if report.get("g2o"):
+        lines += ["", "## Back end on the g2o graphs", "",
+                  "| graph | nodes / edges | initial chi2 | seeknav chi2 (GNC) | GTSAM LM chi2 | seeknav s | GTSAM LM s |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in report["g2o"]:
+            lines.append(f"| {r['graph']} | {r['nodes']} / {r['edges']} | {r['initial_chi2']:.4g} | {r['seeknav_chi2']:.3f} | "
+                         f"{r['gtsam_lm_chi2']:.3f} | {r['seeknav_s']:.3f} | {r['gtsam_lm_s']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def target_check(report: dict) -> list[dict]:
+    rows = []
+    t = TARGETS
+    for name, r in report["radish"].items():
+        g = r["graph"]
+        if name == "intel":
+            rows += [{"target": "intel local m", "value": g["local_m"], "limit": t["intel_local_m"]},
+                     {"target": "intel local deg", "value": g["local_deg"], "limit": t["intel_local_deg"]},
+                     {"target": "intel global m", "value": g["global_m"], "limit": t["intel_global_m"]}]
+        else:
+            rows.append({"target": f"{name} local m", "value": g["local_m"], "limit": t["other_local_m"]})
+    scans = sum(r["scans"] for r in report["radish"].values())
+    ms = sum(r["ms_per_scan"] * r["scans"] for r in report["radish"].values()) / max(scans, 1)
+    rows.append({"target": "ms per scan (all Radish scans)", "value": ms, "limit": t["ms_per_scan"]})
+    peak = max([r["peak_memory_mb"] for r in report["radish"].values()] + [report.get("mines", {}).get("peak_memory_mb", 0)])
+    rows.append({"target": "peak memory MB", "value": peak, "limit": t["peak_memory_mb"]})
+    for row in rows:
+        row["met"] = bool(row["value"] <= row["limit"])
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--logs", default=",".join(RADISH), help="comma-separated Radish log names")
+    parser.add_argument("--max-scans", type=int, default=None, help="at most N scans per log (default: all)")
+    parser.add_argument("--no-mines", action="store_true")
+    parser.add_argument("--no-g2o", action="store_true")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    report: dict = {"benchmark": "slam", "seed": args.seed, "noise_model": NOISE, "targets": TARGETS,
+                    "machine": machine(), "radish": {}}
+    with tempfile.TemporaryDirectory(prefix="seeknav-slam-bench-") as tmp:
+        work = Path(tmp)
+        # compile the numba kernels once, outside the timed runs
+        run_radish(args.logs.split(",")[0], args.seed, work, 30)
+        for name in args.logs.split(","):
+            print(f"radish {name} ...", flush=True)
+            report["radish"][name] = run_radish(name, args.seed, work, args.max_scans)
+        if not args.no_mines:
+            print("mines ...", flush=True)
+            report["mines"] = run_mines(work, args.max_scans)
+    if not args.no_g2o:
+        print("g2o ...", flush=True)
+        report["g2o"] = run_g2o()
+    report["target_check"] = target_check(report)
+    report["seconds"] = time.perf_counter() - started
+    write_result(RESULTS_DIR / "slam.json", report)
+    md = markdown(report)
+    write_text_atomic(RESULTS_DIR / "slam.md", md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

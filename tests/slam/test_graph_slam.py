@@ -1,0 +1,178 @@
+"""GraphSlam on synthetic scans: a drifting loop closes, false closures do not bend the map."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gtsam")
+
+from seeknav.geometry import Pose2  # noqa: E402
+from seeknav.sensors.laser import LaserScan  # noqa: E402
+from seeknav.sim.raycast import cast_rays  # noqa: E402
+from seeknav.slam.graph_slam import GraphSlam, GraphSlamOptions  # noqa: E402
+from seeknav.slam.scan_slam import ScanSlam  # noqa: E402
+
+N_BEAMS = 241  # a 240-degree, 4 m scanner (like the URG-04LX), so the front end drifts
+ANGLE_MIN = -math.radians(120.0)
+INC = math.radians(1.0)
+RANGE_MAX = 4.0
+
+
+def room_segments() -> np.ndarray:
+    """A 14 m x 10 m room around a 6 m x 2 m central block, with asymmetric clutter."""
+    def box(x0, y0, x1, y1):
+        return [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
+
+    segs = box(0, 0, 14, 10) + box(4, 4, 10, 6)
+    segs += box(1.0, 8.2, 1.6, 8.8) + box(12.0, 1.0, 12.8, 1.4) + box(6.5, 8.6, 7.3, 9.2)
+    segs += [(2.0, 0.0, 2.0, 1.2), (0.0, 5.0, 0.9, 5.6), (11.0, 10.0, 11.6, 9.1), (14.0, 7.0, 13.2, 7.4),
+             (8.0, 0.0, 8.6, 0.8), (4.0, 6.0, 3.3, 6.9)]
+    return np.array(segs, dtype=float)
+
+
+def scan_at(pose: Pose2, segs: np.ndarray, rng: np.random.Generator) -> LaserScan:
+    r, _ = cast_rays((pose.x, pose.y), pose.theta, angle_min=ANGLE_MIN, angle_increment=INC,
+                     n_rays=N_BEAMS, segments=segs)
+    r = np.where(r < RANGE_MAX, r + rng.normal(0.0, 0.02, r.shape), np.inf)
+    return LaserScan(ranges=r, angle_min=ANGLE_MIN, angle_increment=INC, range_min=0.05, range_max=RANGE_MAX)
+
+
+def loop_path(step: float = 0.25) -> list[Pose2]:
+    """A counter-clockwise rectangle around the block (2 m from its walls), then the first
+    4 m again (the revisit that closes the loop)."""
+    corners = [(2.0, 2.0), (12.0, 2.0), (12.0, 8.0), (2.0, 8.0), (2.0, 2.0), (6.0, 2.0)]
+    poses = []
+    for (x0, y0), (x1, y1) in zip(corners[:-1], corners[1:]):
+        heading = math.atan2(y1 - y0, x1 - x0)
+        n = int(round(math.hypot(x1 - x0, y1 - y0) / step))
+        for k in range(n):
+            t = k / n
+            poses.append(Pose2(x0 + t * (x1 - x0), y0 + t * (y1 - y0), heading))
+    poses.append(Pose2(6.0, 2.0, 0.0))
+    return poses
+
+
+def drifting_odometry(truth: list[Pose2], rng: np.random.Generator) -> list[Pose2]:
+    """6 % scale error, 2 deg/m heading drift, plus noise."""
+    odo = [truth[0]]
+    for a, b in zip(truth[:-1], truth[1:]):
+        inc = a.between(b)
+        d = math.hypot(inc.x, inc.y)
+        th = inc.theta * 1.02 + math.radians(2.0) * d + rng.normal(0.0, math.radians(0.3))
+        odo.append(odo[-1] @ Pose2(1.06 * inc.x, 1.06 * inc.y, th))
+    return odo
+
+
+def run(options=None, *, seed=0):
+    rng = np.random.default_rng(seed)
+    segs = room_segments()
+    truth = loop_path()
+    odo = drifting_odometry(truth, rng)
+    slam = GraphSlam(Pose2(), options=options or GraphSlamOptions(), rng=np.random.default_rng(seed))
+    for pose, o in zip(truth, odo):
+        slam.update(scan_at(pose, segs, rng), o)
+    return slam, truth, odo
+
+
+def ate(poses, truth):
+    return float(np.sqrt(np.mean([p.distance_to(t) ** 2 for p, t in zip(poses, truth)])))
+
+
+@pytest.fixture(scope="module")
+def loop_run():
+    return run()
+
+
+def test_graph_slam_is_a_scan_slam():
+    assert isinstance(GraphSlam(Pose2()), ScanSlam)
+
+
+def test_a_drifting_loop_closes_and_the_error_drops(loop_run):
+    slam, truth, odo = loop_run
+    est = slam.trajectory()
+    assert len(est) == len(truth)  # one pose per scan
+    # the odometry drifts by metres; SLAM ends where it started
+    assert odo[-1].distance_to(truth[-1]) > 1.5
+    assert est[-1].distance_to(truth[-1]) < 0.1
+    assert abs(est[-1].between(truth[-1]).theta) < math.radians(1.5)
+    assert ate(est, truth) < 0.1 < 0.1 * ate(odo, truth)
+    s = slam.stats
+    assert s["loop_accepted"] >= 1 and s["optimizations"] >= 1
+    assert s["odometry_fallbacks"] == 0
+
+
+def test_every_accepted_loop_closure_is_true(loop_run):
+    slam, truth, _ = loop_run
+    scan_of = slam.keyframe_scan_indices()
+    accepted = [c for c in slam.loop_closures if c.accepted]
+    assert accepted
+    for c in accepted:
+        true_rel = truth[scan_of[c.i]].between(truth[scan_of[c.j]])
+        err = true_rel.between(c.i_T_j)
+        assert math.hypot(err.x, err.y) < 0.1 and abs(err.theta) < math.radians(1.5)
+
+
+def test_without_loop_closure_the_loop_stays_open(loop_run):
+    slam, truth, _ = run(GraphSlamOptions(loop_closure=False))
+    assert slam.stats["loop_attempts"] == 0
+    closed, *_ = loop_run
+    # the front end alone drifts more than the closed loop
+    assert ate(slam.trajectory(), truth) > ate(closed.trajectory(), truth)
+
+
+@pytest.mark.parametrize("robust", ["gnc", "dcs"])
+def test_a_false_loop_closure_is_rejected_by_the_robust_back_end(loop_run, robust):
+    slam, truth, _ = run(GraphSlamOptions(robust=robust), seed=0) if robust != "gnc" else loop_run
+    before = ate(slam.trajectory(), truth)
+    n = slam.keyframe_count
+    # a confident, wrong constraint: a keyframe a quarter of the loop away "is" at keyframe 3
+    slam.add_loop_closure(3, n // 4 + 3, Pose2(0.0, 0.0, 0.0), np.diag([1e4, 1e4, 1e4]))
+    assert ate(slam.trajectory(), truth) < before + 0.05
+
+
+def test_least_squares_would_bend_the_map_with_that_closure():
+    slam, truth, _ = run(GraphSlamOptions(robust="none", loop_closure=False))
+    n = slam.keyframe_count
+    slam.add_loop_closure(3, n // 4 + 3, Pose2(0.0, 0.0, 0.0), np.diag([1e4, 1e4, 1e4]))
+    assert ate(slam.trajectory(), truth) > 0.5
+
+
+def test_scans_without_valid_beams_and_odometry_are_carried_over():
+    rng = np.random.default_rng(4)
+    segs = room_segments()
+    truth = loop_path()[:30]
+    odo = drifting_odometry(truth, rng)
+    slam = GraphSlam(Pose2(), options=GraphSlamOptions(loop_closure=False))
+    for k, (pose, o) in enumerate(zip(truth, odo)):
+        scan = scan_at(pose, segs, rng)
+        if k in (10, 11):
+            scan = scan.with_ranges(np.where(np.arange(N_BEAMS) % 2 == 0, np.nan, 0.0))
+        slam.update(scan, None if k == 20 else o)
+    est = slam.trajectory()
+    assert len(est) == len(truth)
+    s = slam.stats
+    assert s["scans_without_points"] == 2 and s["scans_without_odometry"] == 1
+    assert s["odometry_fallbacks"] == 2
+    assert max(p.distance_to(t) for p, t in zip(est, truth)) < 0.25
+
+
+def test_the_grid_shows_the_room_walls(loop_run):
+    slam, _, _ = loop_run
+    grid = slam.grid()
+    occ = grid.occupied_mask()
+    # along the wall y = 0 some cell within 15 cm is occupied; the path's corridor is free
+    xs = np.arange(3.0, 11.0, 0.5)
+    near_wall = [occ[grid.world_to_cell(np.array([[x, y] for y in np.arange(-0.15, 0.16, 0.05)]))[:, 0],
+                     grid.world_to_cell(np.array([[x, 0.0]]))[0, 1]].any() for x in xs]
+    assert np.mean(near_wall) > 0.7  # the clutter at x = 8 .. 8.6 shadows part of the wall
+    inside = grid.world_to_cell(np.array([[x, 3.0] for x in xs]))
+    assert grid.free_mask()[inside[:, 0], inside[:, 1]].all()
+    assert not occ[inside[:, 0], inside[:, 1]].any()
+
+
+def test_options_are_validated():
+    with pytest.raises(ValueError):
+        GraphSlamOptions(point_spacing=0.0)
+    with pytest.raises(ValueError):
+        GraphSlamOptions(min_fit=1.5)
