@@ -86,11 +86,21 @@ class PoseGraph:
 
 def edge_errors(graph: PoseGraph, poses: dict[int, Pose2]) -> NDArray[np.float64]:
     """``(E, 3)`` residuals ``log(measurement^-1 * (x_i^-1 x_j))`` of every edge (x, y, theta)."""
-    out = np.zeros((len(graph.edges), 3))
-    for k, e in enumerate(graph.edges):
-        r = e.measurement.between(poses[e.i].between(poses[e.j]))
-        out[k] = (r.x, r.y, wrap_angle(r.theta))
-    return out
+    if not graph.edges:
+        return np.zeros((0, 3))
+    ids = sorted(poses)
+    index = {k: n for n, k in enumerate(ids)}
+    x = np.array([poses[k].as_array() for k in ids])
+    i = np.array([index[e.i] for e in graph.edges])
+    j = np.array([index[e.j] for e in graph.edges])
+    m = np.array([e.measurement.as_array() for e in graph.edges])
+    # x_i^-1 x_j, then measurement^-1 of it, vectorized over the edges
+    c, s = np.cos(x[i, 2]), np.sin(x[i, 2])
+    dx, dy = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]
+    rx, ry, rt = c * dx + s * dy, -s * dx + c * dy, x[j, 2] - x[i, 2]
+    cm, sm = np.cos(m[:, 2]), np.sin(m[:, 2])
+    ex, ey = rx - m[:, 0], ry - m[:, 1]
+    return np.column_stack((cm * ex + sm * ey, -sm * ex + cm * ey, wrap_angle(rt - m[:, 2])))
 
 
 def chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> float:
