@@ -25,7 +25,7 @@ from scipy import ndimage
 from seeknav.geometry import Pose2
 from seeknav.sensors.laser import LaserScan
 
-__all__ = ["OccupancyGrid", "LogOddsModel", "FREE", "OCCUPIED", "UNKNOWN"]
+__all__ = ["OccupancyGrid", "LogOddsModel", "logit", "FREE", "OCCUPIED", "UNKNOWN"]
 
 FREE = 0
 """ROS occupancy value of a free cell."""
@@ -35,7 +35,8 @@ UNKNOWN = -1
 """ROS occupancy value of a cell never seen."""
 
 
-def _logit(p: float) -> float:
+def logit(p: float) -> float:
+    """The log-odds ``log(p / (1 - p))`` of a probability in (0, 1)."""
     return math.log(p / (1.0 - p))
 
 
@@ -55,11 +56,11 @@ class LogOddsModel:
 
     @property
     def l_hit(self) -> float:
-        return _logit(self.p_hit)
+        return logit(self.p_hit)
 
     @property
     def l_miss(self) -> float:
-        return _logit(self.p_miss)
+        return logit(self.p_miss)
 
 
 @numba.njit(cache=True, nogil=True)
