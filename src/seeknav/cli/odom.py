@@ -58,7 +58,7 @@ def run_odometry(log_path: Path, out: Path, *, on_error: str = "raise", max_scan
     from seeknav.errors import BadInput
     from seeknav.geometry import Pose2
     from seeknav.io.atomic import write_json_atomic
-    from seeknav.io.laserlog import read_laser_log
+    from seeknav.io.laserlog import read_laser_records
     from seeknav.io.tum import write_tum
     from seeknav.laser.odometry import LaserOdometry, relative_errors
     from seeknav.viz.laser import trajectories_figure
@@ -66,12 +66,7 @@ def run_odometry(log_path: Path, out: Path, *, on_error: str = "raise", max_scan
 
     if max_scans is not None and max_scans < 2:
         raise BadInput(f"must be at least 2, got {max_scans}", field="--max-scans")
-    log = read_laser_log(log_path, on_error=on_error)  # type: ignore[arg-type]
-    records = []
-    for rec in log:
-        records.append(rec)
-        if max_scans is not None and len(records) >= max_scans:
-            break
+    log, records = read_laser_records(log_path, on_error=on_error, max_scans=max_scans)  # type: ignore[arg-type]
     if len(records) < 2:
         raise BadInput(f"the log has {len(records)} laser scan(s); odometry needs at least 2", source=log_path)
     ensure_out_dir(out)

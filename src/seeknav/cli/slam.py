@@ -87,18 +87,13 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
     from seeknav.errors import BadInput
     from seeknav.geometry import Pose2
     from seeknav.io.atomic import write_json_atomic
-    from seeknav.io.laserlog import read_laser_log
+    from seeknav.io.laserlog import read_laser_records
     from seeknav.io.map_server import write_map
     from seeknav.io.tum import write_tum
 
     if max_scans is not None and max_scans < 1:
         raise BadInput(f"must be at least 1, got {max_scans}", field="--max-scans")
-    log = read_laser_log(log_path, on_error=on_error)  # type: ignore[arg-type]
-    records = []
-    for rec in log:
-        records.append(rec)
-        if max_scans is not None and len(records) >= max_scans:
-            break
+    log, records = read_laser_records(log_path, on_error=on_error, max_scans=max_scans)  # type: ignore[arg-type]
     if not records:
         raise BadInput("the log has no laser scan", source=log_path)
     slam = _make_slam(method, records[0].base_T_laser, seed=seed, loop_closure=loop_closure)

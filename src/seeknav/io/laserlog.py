@@ -69,6 +69,7 @@ __all__ = [
     "OnError",
     "LogFormat",
     "read_laser_log",
+    "read_laser_records",
     "detect_log_format",
 ]
 
@@ -376,3 +377,17 @@ class Ros2LaserLog(LaserLog):
                     )
         except BadInput as exc:
             self._bad(exc)
+
+
+def read_laser_records(
+    path: str | os.PathLike[str], *, on_error: OnError = "raise", max_scans: int | None = None
+) -> tuple[LaserLog, list[LaserLogRecord]]:
+    """Read a laser log (any format :func:`read_laser_log` reads) into a list of records,
+    the first ``max_scans`` of them at most; returns the log (for its skipped lines) too."""
+    log = read_laser_log(path, on_error=on_error)
+    records: list[LaserLogRecord] = []
+    for rec in log:
+        records.append(rec)
+        if max_scans is not None and len(records) >= max_scans:
+            break
+    return log, records
