@@ -60,6 +60,6 @@ def test_emulate_prints_the_port_and_serves_a_recorder(tmp_path):
         assert len(scans) == 5 and scans[0].valid_mask().sum() > 300  # the simulated room
     finally:
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=240)  # generous: a loaded 2-core CI machine
     assert proc.returncode == 0, err
     assert not link.exists()

@@ -224,6 +224,7 @@ class LandmarkMission:
         self._turn_start: float | None = None
         self._after_motion = "search"
         self._announced: str | None = None
+        self._detour = 0.0
         self._last_seen = 0.0
         self._last_look = -math.inf
         self._walked_since_map = math.inf
@@ -448,8 +449,9 @@ class LandmarkMission:
             along = points[:, 0] * c + points[:, 1] * s_
             across = -points[:, 0] * s_ + points[:, 1] * c
             if not np.any((along > 0.0) & (along < reach + self.config.body_radius) & (np.abs(across) < half_width)):
-                if offset:
+                if offset != self._detour:
                     self._log("detour", f"{math.degrees(offset):+.0f} deg")
+                    self._detour = offset
                 return float(wrap_angle(h))
         return bearing
 
@@ -470,7 +472,7 @@ class LandmarkMission:
             self._say("forward_ends")
             self.phase = "back"
             self._searched = 0.0
-            self._start_motion(Pose2(0.0, 0.0, math.pi), "search", turning=True)
+            self._start_motion(Pose2(0.0, 0.0, math.pi), "search")  # turning around is no search
             return
         self._say("too_close")
         self._searched = 0.0

@@ -1,6 +1,7 @@
 # The humanoid paper's scene: a NAO with a URG-04LX on its head in a 6 x 4 m room, two
 # forward landmarks that are not in line, and one back landmark near the start. The robot
-# starts turned away from the first landmark, so it must turn right to find it.
+# starts turned away from the first landmark, so it must turn right to find it; turning
+# right from the start it meets F1 before F2, and F2 faces the place where it stops at F1.
 name: nao-three-landmarks
 description: >-
   NAO landmark mission: forward landmarks F1 and F2 (not in line), back landmark B;
@@ -17,8 +18,8 @@ world:
     - {center: [1.6, 3.65], size: [1.0, 0.5], height: 0.75}
 
 landmarks:
-  - {name: F1, role: forward, texture: graf.png, center: [2.6, 1.3], facing_deg: 165, width: 0.6, bottom: 0.25}
-  - {name: F2, role: forward, texture: boat.png, center: [4.7, 2.9], facing_deg: 200, width: 0.6, bottom: 0.25}
+  - {name: F1, role: forward, texture: graf.png, center: [2.6, 2.7], facing_deg: 200, width: 0.6, bottom: 0.25}
+  - {name: F2, role: forward, texture: boat.png, center: [4.7, 1.1], facing_deg: 145, width: 0.6, bottom: 0.25}
   - {name: B,  role: back,    texture: bikes.png, center: [0.25, 1.4], facing_deg: 0, width: 0.6, bottom: 0.25}
 
 robot:
