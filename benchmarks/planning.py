@@ -5,7 +5,8 @@ Each grid is free space with 400 random axis-aligned rectangles (5 to 60 cells a
 a third of the area) as obstacles; the start and goal are near opposite corners (grids where
 no path joins them are drawn again). Planners, on one thread:
 
-- ``seeknav.planning.grid_search.astar_grid``: 8-connected, octile heuristic, binary heap,
+- ``seeknav.planning.grid_search.astar_grid``: 8-connected, octile heuristic, binary heap with
+  decrease-key and a plateau stack for ties at the minimum f,
   numba, **no corner cutting** (a diagonal needs both side cells free);
 - a heapq A* in plain Python with the same rules (so its costs must equal seeknav's);
 - ``skimage.graph.MCP_Geometric`` (Dijkstra-like minimum cost path, C/Cython), stopped at the

@@ -118,3 +118,31 @@ def test_bad_arguments_raise() -> None:
         astar_grid(np.zeros((3, 3)), (0, 0), (1, 1))
     with pytest.raises(ValueError, match="outside"):
         astar_grid(np.zeros((3, 3), np.uint8), (0, 0), (5, 1))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_astar_is_optimal_on_open_ground_with_rectangles(seed: int) -> None:
+    # open ground with a few walls: long plateaus of equal f (the plateau stack) and many
+    # cheaper second routes to open cells (the heap's decrease-key)
+    rng = np.random.default_rng(100 + seed)
+    grid = np.zeros((45, 60), np.uint8)
+    for _ in range(6):
+        r, c = rng.integers(0, 45), rng.integers(0, 60)
+        grid[r:r + rng.integers(1, 12), c:c + rng.integers(1, 12)] = 254
+    if seed % 2:
+        grid[grid == 0] = rng.integers(0, 200, size=int((grid == 0).sum())).astype(np.uint8)
+    weight = 0.0 if seed < 2 else 2.5
+    start, goal = (0, 0), (44, 59)
+    grid[start] = grid[goal] = 0
+    ref = reference_costs(grid, start, cost_weight=weight)
+    a = astar_grid(grid, start, goal, cost_weight=weight)
+    d = dijkstra_grid(grid, start, goal, cost_weight=weight)
+    assert math.isfinite(ref[goal])
+    assert a.cost == pytest.approx(ref[goal], rel=1e-12)
+    assert d.cost == pytest.approx(ref[goal], rel=1e-12)
+    steps = np.abs(np.diff(a.cells, axis=0))
+    length = np.where(steps.sum(axis=1) == 2, SQRT2, 1.0)
+    walked = float((length * (1 + weight * grid[a.cells[1:, 0], a.cells[1:, 1]] / 252.0)).sum())
+    assert walked == pytest.approx(a.cost, rel=1e-12)
+    np.testing.assert_allclose(cost_to_go(grid, start, cost_weight=weight)[np.isfinite(ref)],
+                               ref[np.isfinite(ref)], rtol=1e-12)

@@ -9,10 +9,26 @@ when the navigator reports success and the true position (evaluation only) is wi
 ``--reach-tolerance`` of the goal; otherwise it is *off track* with the reason (``timeout``,
 ``no_path``, ``stalled``, ``goal_occupied``, ``localization_error``...).
 
-Localization: ``odometry`` dead-reckons from the known start pose (the map frame is the
-scenario's frame); while the navigator's laser motion check says the robot is stuck against
-something the laser cannot see (glass), the translation is reset to where it got stuck.
-``laser-odometry`` (PLICP) and ``slam`` (grid SLAM) are not wired into this command yet.
+Localization (the map frame is the scenario's frame: every method starts from the known start
+pose, and the exploration and each trial are fresh runs of it):
+
+- ``odometry`` dead-reckons on the wheels; while the navigator's laser motion check says the
+  robot is stuck against something the laser cannot see (glass), the translation is reset to
+  where it got stuck.
+- ``laser-odometry``: PLICP scan-to-scan matching (Censi 2008,
+  :class:`seeknav.laser.odometry.LaserOdometry`) with the wheel increment as each match's
+  initial guess; wheel slip against glass shows as a scan that does not move.
+- ``slam``: pose-graph grid SLAM (:class:`seeknav.slam.graph_slam.GraphSlam`, scan-to-submap
+  matching and loop closure) from the start of each run; the robot localizes against the map
+  it builds as it goes, while the planner uses the map made first.
+
+With the laser methods the estimate stands still while the robot presses against glass, so the
+navigator's stuck check compares the wheel odometry with the estimate instead: wheels that
+turn while the body does not mark the costmap ahead and start a recovery.
+
+Bad input (the start or a goal outside the world, inside an obstacle or closer than the robot
+radius to one; an empty ``--map`` or a goal outside it) exits with code 2 and one line naming
+the file, line and field, before anything is written.
 
 ``--surprise-obstacle`` puts a 0.5 m box on the planned path to the second goal (45 % of the
 way, if that is more than 0.9 m from the robot and from every goal) just after the robot set
@@ -63,12 +79,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-# ------------------------------------------------------------------------------- the run loop
+# ------------------------------------------------------------------------------- localizers
+# A localizer turns the robot's sensors into ``map_T_base`` in the scenario's frame: ``observe``
+# takes each new scan with the wheel odometry read at it, ``pose`` gives the pose now from the
+# wheel odometry now (the wheel increment since the last scan is added to the last estimate),
+# ``stuck`` hears the navigator's laser motion check say the body is not moving.
 class _OdometryLocalizer:
     """``map_T_base = map_T_odom @ odom_T_base``, from the known start; reset on a stuck event."""
 
+    name = "odometry"
+
     def __init__(self, start: Any) -> None:
         self.map_T_odom = start
+
+    def observe(self, scan: Any, odom_T_base: Any) -> None:
+        """Wheel odometry uses no scans."""
 
     def pose(self, odom_T_base: Any) -> Any:
         return self.map_T_odom @ odom_T_base
@@ -81,6 +106,160 @@ class _OdometryLocalizer:
         self.map_T_odom = fixed @ odom_T_base.inverse()
 
 
+class _ScanLocalizer:
+    """Shared part of the laser localizers: ``map_T_base`` at the last scan, wheel increments since.
+
+    Subclasses implement ``_estimate(scan, odom_T_base) -> map_T_base`` at the scan. A stuck event
+    changes nothing: the scans, not the wheels, say whether the body moved (against glass the
+    wheels keep counting while the laser sees the room stand still).
+    """
+
+    name = "scan"
+
+    def __init__(self, start: Any) -> None:
+        self.start = start  # map_T_base at the start = map_T_odom (the wheel odometry starts at identity)
+        self._map_T_base: Any = None
+        self._odom_at_scan: Any = None
+        self.scans = 0
+
+    def observe(self, scan: Any, odom_T_base: Any) -> None:
+        self._map_T_base = self._estimate(scan, odom_T_base)
+        self._odom_at_scan = odom_T_base
+        self.scans += 1
+
+    def pose(self, odom_T_base: Any) -> Any:
+        if self._map_T_base is None:
+            return self.start @ odom_T_base
+        return self._map_T_base @ self._odom_at_scan.between(odom_T_base)
+
+    def stuck(self, then: Any, odom_T_base: Any) -> None:
+        """The laser already tells motion from wheel slip; nothing to reset."""
+
+    def wheel_odometry(self) -> Any:
+        """The wheel ``odom_T_base`` at the last scan (``None`` before the first)."""
+        return self._odom_at_scan
+
+    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class _LaserOdometryLocalizer(_ScanLocalizer):
+    """PLICP scan-to-scan odometry (:class:`seeknav.laser.odometry.LaserOdometry`, Censi 2008),
+    the wheel increment as each match's initial guess, composed with the known start."""
+
+    name = "laser-odometry"
+
+    def __init__(self, start: Any, *, base_T_laser: Any) -> None:
+        super().__init__(start)
+        self.base_T_laser = base_T_laser
+        self.odometry: Any = None
+        self.failures = 0
+
+    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:
+        from seeknav.laser.odometry import LaserOdometry
+
+        if self.odometry is None:  # the laser odometry frame is the wheel odometry frame at the first scan
+            self.odometry = LaserOdometry(base_T_laser=self.base_T_laser, start=odom_T_base)
+        step = self.odometry.update(scan, odom_T_base)
+        self.failures = self.odometry.failures
+        return self.start @ step.odom_T_base
+
+
+class _SlamLocalizer(_ScanLocalizer):
+    """Grid SLAM from the start of the run (:class:`seeknav.slam.graph_slam.GraphSlam`, a
+    :class:`~seeknav.slam.scan_slam.ScanSlam`). Its ``map`` frame is the odometry frame at the
+    first scan, so it is given ``start @ odom_T_base``: its map frame is the scenario's."""
+
+    name = "slam"
+
+    def __init__(self, start: Any, *, base_T_laser: Any) -> None:
+        from seeknav.slam.graph_slam import GraphSlam
+
+        super().__init__(start)
+        self.slam = GraphSlam(base_T_laser)
+
+    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:
+        return self.slam.update(scan, self.start @ odom_T_base)
+
+
+class _WheelSlipCheck:
+    """The navigator's stuck check for a laser localizer: the wheels turn, the body does not.
+
+    Takes the place of :class:`seeknav.planning.navigator.ScanMotionCheck` (same ``update`` /
+    ``reset``). That check compares the scans with a pose estimate that moved; a laser-based
+    estimate does not move while the robot presses against glass, so instead the wheel odometry
+    is compared with the estimate: when the wheels translated by at least ``min_motion`` metres
+    in ``window`` seconds while the estimate moved less than ``max_ratio`` of that, the robot is
+    stuck against something the laser does not see. The navigator then marks its costmap just
+    ahead of the pose it is given (on the side the wheels drove to) and recovers.
+
+    Parameters
+    ----------
+    localizer
+        A ``_ScanLocalizer`` (its wheel odometry at each scan).
+    window, min_motion, max_ratio
+        As described above.
+    """
+
+    def __init__(self, localizer: Any, *, window: float = 0.8, min_motion: float = 0.08,
+                 max_ratio: float = 0.25) -> None:
+        from collections import deque
+
+        self.localizer = localizer
+        self.window = window
+        self.min_motion = min_motion
+        self.max_ratio = max_ratio
+        self._buffer: Any = deque()
+
+    def reset(self) -> None:
+        self._buffer.clear()
+
+    def update(self, scan: Any, map_T_base: Any) -> tuple[float, Any] | None:
+        """Add a scan and the estimate at its time; ``(since, map_T_base_then)`` when stuck."""
+        from seeknav.geometry import Pose2
+
+        wheel = self.localizer.wheel_odometry()
+        if wheel is None:
+            return None
+        now = scan.stamp
+        self._buffer.append((now, wheel, map_T_base))
+        ref = None
+        while self._buffer and self._buffer[0][0] <= now - self.window + 1e-9:
+            ref = self._buffer.popleft()
+        if ref is None:
+            return None
+        self._buffer.appendleft(ref)
+        t0, ref_wheel, ref_pose = ref
+        moved = ref_wheel.between(wheel)
+        wheel_m = math.hypot(moved.x, moved.y)
+        if wheel_m < self.min_motion or ref_pose.distance_to(map_T_base) >= self.max_ratio * wheel_m:
+            return None
+        self._buffer.clear()
+        # the body stands where it is now; the pose a millimetre behind it along the wheels'
+        # motion tells the navigator which side the obstacle is on
+        return t0, map_T_base @ Pose2(-math.copysign(1e-3, moved.x), 0.0, 0.0)
+
+
+def _watch_slip(navigator: Any, localizer: Any) -> None:
+    """Give ``navigator`` the stuck check that suits ``localizer``."""
+    if isinstance(localizer, _ScanLocalizer):
+        navigator.motion_check = _WheelSlipCheck(localizer)
+
+
+def _make_localizer(kind: str, scenario: Any) -> Any:
+    """The localizer named ``kind`` (one of :data:`LOCALIZATIONS`) for a fresh run of ``scenario``."""
+    start = scenario.robot.start
+    if kind == "odometry":
+        return _OdometryLocalizer(start)
+    mount = scenario.robot.laser.base_T_laser
+    if kind == "laser-odometry":
+        return _LaserOdometryLocalizer(start, base_T_laser=mount)
+    if kind == "slam":
+        return _SlamLocalizer(start, base_T_laser=mount)
+    raise ValueError(f"unknown localization {kind!r} (known: {', '.join(LOCALIZATIONS)})")
+
+
+# ------------------------------------------------------------------------------- the run loop
 def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: float, on_tick: Any = None) -> str:
     """Tick ``behaviour`` at the laser rate until it is done or the clock passes ``until``."""
     robot = sim.robot
@@ -88,8 +267,10 @@ def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: f
     seen = len(navigator.stuck_events)
     while sim.time < until - 1e-9:
         od = robot.odometry()
-        pose = localizer.pose(od.odom_T_base)
         scan = robot.latest_scan()
+        if scan is not None:
+            localizer.observe(scan, od.odom_T_base)
+        pose = localizer.pose(od.odom_T_base)
         tick = behaviour.tick(now=sim.time, map_T_base=pose, scan=scan,
                               map_T_laser=None if scan is None else pose @ robot.base_T_laser, v_now=od.v)
         if len(navigator.stuck_events) > seen:
@@ -128,14 +309,16 @@ def reachable_free_space(grid: Any, world: Any, start_xy: tuple[float, float]) -
 
 
 def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, planner: str,
-            show_progress: bool | None = None) -> dict[str, Any]:
-    """Explore ``scenario`` from its start with odometry poses; the map and what it covered."""
+            show_progress: bool | None = None, localization: str = "odometry") -> dict[str, Any]:
+    """Explore ``scenario`` from its start, mapping with the poses of ``localization``
+    (one of :data:`LOCALIZATIONS`); the map and what it covered."""
     from seeknav.planning import FrontierExplorer
     from seeknav.sim.simulator import Simulation
 
     sim = Simulation(scenario, seed=seed)
     explorer = FrontierExplorer(costmap=costmap_params, planner=planner)
-    loc = _OdometryLocalizer(scenario.robot.start)
+    loc = _make_localizer(localization, scenario)
+    _watch_slip(explorer.navigator, loc)
     with progress(limit, "exploring", enabled=show_progress) as update:
         status = _drive(sim, explorer, explorer.navigator, loc, until=limit, on_tick=lambda _t: update(sim.time))
     grid = explorer.map
@@ -158,6 +341,7 @@ def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, plan
             "frontiers_unreachable": len(explorer.unreachable),
             "stuck_events": len(explorer.navigator.stuck_events),
             "bumps": sim.truth.bumps(),
+            "localization": _localizer_report(loc, sim),
             "coverage_over_time": [
                 {"t": round(c.stamp, 1), "free_m2": round(c.free_m2, 3)} for c in samples[:: max(1, len(samples) // 60)]
             ],
@@ -166,16 +350,19 @@ def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, plan
 
 
 def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, planner: str, goal_timeout: float,
-              reach_tolerance: float, surprise: bool) -> dict[str, Any]:
-    """One trial: a fresh run, the goals in turn."""
+              reach_tolerance: float, surprise: bool, localization: str = "odometry") -> dict[str, Any]:
+    """One trial: a fresh run, the goals in turn, localized by ``localization`` (one of
+    :data:`LOCALIZATIONS`; SLAM starts afresh at the start of the trial, the planning map is
+    ``grid``)."""
     from seeknav.planning import Costmap, Navigator, NavigatorParams
     from seeknav.sim.simulator import Simulation
     from seeknav.sim.world import Box
 
     sim = Simulation(scenario, seed=seed)
-    loc = _OdometryLocalizer(scenario.robot.start)
+    loc = _make_localizer(localization, scenario)
     nav = Navigator(Costmap(grid, params=costmap_params), planner=planner,
                     params=NavigatorParams(goal_tolerance=0.15))
+    _watch_slip(nav, loc)
     goals: list[dict[str, Any]] = []
     paths: list[np.ndarray] = []
     added: list[dict[str, Any]] = []
@@ -232,11 +419,94 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
         "seed": seed,
         "goals": goals,
         "bumps": sim.truth.bumps(),
+        "stuck_events": len(nav.stuck_events),
+        "localization": _localizer_report(loc, sim),
         "added_obstacles": added,
         "truth": [s.map_T_base for s in sim.truth.trajectory()],
         "world": sim.world,
         "paths": paths,
     }
+
+
+def _localizer_report(localizer: Any, sim: Any) -> dict[str, Any]:
+    """How well ``localizer`` tracked the true pose over the run (evaluation only)."""
+    out: dict[str, Any] = {"method": localizer.name}
+    if isinstance(localizer, _ScanLocalizer):
+        out["scans"] = localizer.scans
+    if isinstance(localizer, _LaserOdometryLocalizer):
+        out["match_failures"] = localizer.failures
+    if isinstance(localizer, _SlamLocalizer):
+        out["keyframes"] = localizer.slam.keyframe_count
+        out["loop_closures_accepted"] = sum(1 for c in localizer.slam.loop_closures if c.accepted)
+    final = localizer.pose(sim.robot.odometry().odom_T_base)
+    true = sim.truth.pose()
+    out["final_error_m"] = round(math.dist((final.x, final.y), (true.x, true.y)), 3)
+    return out
+
+
+def _goal_lines(source: Any) -> list[int | None]:
+    """1-based line of each item of the top-level ``goals`` list of a scenario file ([] if unknown)."""
+    import yaml
+
+    try:
+        root = yaml.compose(Path(source).read_text())
+    except (OSError, TypeError, yaml.YAMLError):
+        return []
+    for key, value in getattr(root, "value", ()):
+        if getattr(key, "value", None) == "goals" and isinstance(value, yaml.SequenceNode):
+            return [item.start_mark.line + 1 for item in value.value]
+    return []
+
+
+def check_scenario(scenario: Any, grid: Any = None, *, map_source: Any = None) -> None:
+    """Reject a scenario the trial cannot run: no goals, a goal or the start outside the world or
+    inside an obstacle (or closer than the robot radius to one), and, given the planning map
+    ``grid`` (from ``map_source``), an empty map or a goal outside it.
+
+    Raises
+    ------
+    seeknav.errors.BadInput
+        Naming the file, line and field (``goals[i]``, ``robot.start``, ``map``).
+    """
+    from seeknav.errors import BadInput
+    from seeknav.sim.collision import point_segment_distances
+
+    src = scenario.source
+    if not scenario.goals:
+        raise BadInput("the scenario has no goals", source=src, field="goals")
+    lines = _goal_lines(src)
+    world = scenario.world
+    x0, y0, x1, y1 = world.bounds()
+    segs = world.obstacle_segments()
+    radius = scenario.robot.radius
+    start = scenario.robot.start
+    places = [("robot.start", None, (start.x, start.y))]
+    places += [(f"goals[{i}]", lines[i] if i < len(lines) else None, tuple(g)) for i, g in enumerate(scenario.goals)]
+    for field, line, (x, y) in places:
+        what = "the start" if field == "robot.start" else f"goal {int(field[6:-1]) + 1}"
+        where = f"{what} ({x:.2f}, {y:.2f})"
+        if not (x0 < x < x1 and y0 < y < y1):
+            raise BadInput(f"{where} is outside the world [{x0:.2f}, {x1:.2f}] x [{y0:.2f}, {y1:.2f}] m",
+                           source=src, line=line, field=field)
+        for k, box in enumerate(world.boxes):
+            c, s_ = math.cos(box.yaw), math.sin(box.yaw)
+            dx, dy = x - box.center[0], y - box.center[1]
+            if abs(c * dx + s_ * dy) < box.size[0] / 2 and abs(-s_ * dx + c * dy) < box.size[1] / 2:
+                raise BadInput(f"{where} is inside an obstacle (world.boxes[{k}])", source=src, line=line,
+                               field=field)
+        if segs.size and float(point_segment_distances(np.array([x, y]), segs).min()) < radius:
+            raise BadInput(f"{where} is closer than the robot radius ({radius:.2f} m) to an obstacle",
+                           source=src, line=line, field=field)
+    if grid is None:
+        return
+    if not grid.free_mask().any():
+        raise BadInput("the map is empty (no cell is known to be free)", source=map_source, field="map")
+    gx0, gy0, gx1, gy1 = grid.bounds
+    for i, (x, y) in enumerate(scenario.goals):
+        if not (gx0 <= x < gx1 and gy0 <= y < gy1):
+            raise BadInput(f"goal {i + 1} ({x:.2f}, {y:.2f}) is outside the map [{gx0:.2f}, {gx1:.2f}] x "
+                           f"[{gy0:.2f}, {gy1:.2f}] m ({map_source})", source=src,
+                           line=lines[i] if i < len(lines) else None, field=f"goals[{i}]")
 
 
 def markdown_table(trials: list[dict[str, Any]], *, localization: str) -> str:
@@ -279,10 +549,6 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.planning import PLANNERS, CostmapParams
     from seeknav.sim.scenario import load_scenario
 
-    if args.localization != "odometry":
-        what = "PLICP laser odometry" if args.localization == "laser-odometry" else "grid SLAM"
-        raise BadInput(f"{args.localization} is not available yet in nav-trial ({what} is not wired in); "
-                       "use --localization odometry", field="--localization")
     if args.trials < 1:
         raise BadInput(f"must be >= 1, got {args.trials}", field="--trials")
     if args.planner not in PLANNERS:
@@ -292,8 +558,10 @@ def run(args: argparse.Namespace) -> int:
         if not (value > 0 and math.isfinite(value)):
             raise BadInput(f"must be a positive number, got {value}", field="--" + name.replace("_", "-"))
     scenario = load_scenario(args.scenario)
-    if not scenario.goals:
-        raise BadInput("the scenario has no goals", source=scenario.source, field="goals")
+    check_scenario(scenario)
+    given = read_map(args.map) if args.map is not None else None
+    if given is not None:
+        check_scenario(scenario, given, map_source=args.map)
     out = ensure_out_dir(args.out)
     seed = scenario.seed if args.seed is None else int(args.seed)
     radius = scenario.robot.radius
@@ -301,26 +569,28 @@ def run(args: argparse.Namespace) -> int:
 
     report: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "localization": args.localization,
                               "planner": args.planner, "trials": []}
-    if args.map is not None:
-        grid = read_map(args.map)
+    if given is not None:
+        grid = given
         report["map"] = {"source": str(args.map)}
     else:
         explored = explore(scenario, seed=seed, limit=args.explore_time, costmap_params=cm_params,
-                           planner=args.planner)
+                           planner=args.planner, localization=args.localization)
         grid = explored["grid"]
-        report["map"] = {"source": "exploration (odometry poses)", **explored["report"]}
+        report["map"] = {"source": f"exploration ({args.localization} poses)", **explored["report"]}
         write_map(grid, out / "map.yaml")
     trials = []
     with progress(args.trials, "trials") as update:
         for k in range(args.trials):
             t = run_trial(scenario, grid, seed=seed + 1 + k, costmap_params=replace(cm_params, unknown="lethal"),
                           planner=args.planner, goal_timeout=args.goal_timeout,
-                          reach_tolerance=args.reach_tolerance, surprise=args.surprise_obstacle)
+                          reach_tolerance=args.reach_tolerance, surprise=args.surprise_obstacle,
+                          localization=args.localization)
             trials.append(t)
             update(k + 1)
     times = [g["time_s"] for t in trials for g in t["goals"] if g["reached"]]
     n = sum(len(t["goals"]) for t in trials)
-    report["trials"] = [{"seed": t["seed"], "bumps": t["bumps"], "added_obstacles": t["added_obstacles"],
+    report["trials"] = [{"seed": t["seed"], "bumps": t["bumps"], "stuck_events": t["stuck_events"],
+                         "localization": t["localization"], "added_obstacles": t["added_obstacles"],
                          "goals": t["goals"]} for t in trials]
     report["summary"] = {
         "goals_reached": len(times),

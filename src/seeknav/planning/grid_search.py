@@ -18,9 +18,17 @@ length, so it is admissible and consistent: A* returns an optimal path, with the
 Dijkstra. Ties in ``f = g + h`` go to the larger ``g`` (the node nearer the goal), which keeps
 the number of expanded cells small on open ground.
 
-The open list is a binary heap on arrays with lazy deletion (an outdated entry is skipped when
-popped); the kernel is compiled with numba (``cache=True``), so only the first call in a fresh
-environment pays the compilation.
+**Open list.** A binary heap on arrays keyed on ``(f, h)``, with *decrease-key* through an
+index array (each cell is in the heap at most once: a cheaper route to an open cell moves its
+entry up instead of pushing a second one, so no outdated entries are popped; on the benchmark
+grids lazy deletion popped about one stale entry per expansion). In front of it, a *plateau
+stack*: a neighbour whose ``f`` equals the ``f`` of the last entry taken from the heap (within
+``1e-9`` cells, for rounding) is as cheap as anything open, so, with a consistent heuristic,
+expanding it next is still optimal; it goes on a LIFO stack that is emptied before the heap is
+touched again (the last pushed, the deepest, first). On open ground most of A*'s expansions lie
+on such plateaus, and they skip the heap. Dijkstra (no heuristic) never uses the stack. The
+kernel is compiled with numba (``cache=True``), so only the first call in a fresh environment
+pays the compilation.
 
 References
 ----------
@@ -42,6 +50,7 @@ __all__ = ["GridPath", "astar_grid", "dijkstra_grid", "cost_to_go", "octile"]
 
 SQRT2 = math.sqrt(2.0)
 _COST_SCALE = 252.0
+_TIE_EPS = 1e-9  # f within this (cells) of the heap's minimum counts as a tie (float rounding)
 
 
 def octile(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
@@ -73,10 +82,13 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
             if v < blocked_from:
                 free[base + c] = v + 1
     g = np.full(n, np.inf)
-    parent = np.full(n, -1, dtype=np.int32)
+    parent = np.empty(n, dtype=np.int32)  # read only along the path, where it was written
+    parent[start] = -1
     cap = 4096
     hk = np.empty((cap, 2))  # (f, h) of each heap entry, side by side in memory
     hv = np.empty(cap, dtype=np.int32)
+    scap = 1024
+    stack = np.empty(scap, dtype=np.int32)
     s = start
     t = goal
     gr = goal // pc if goal >= 0 else 0
@@ -100,42 +112,57 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
     drs = (-1, 1, 0, 0, -1, -1, 1, 1)
     dcs = (0, 0, -1, 1, -1, 1, -1, 1)
     scale = cost_weight / _COST_SCALE
-    while size > 0:
-        u = hv[0]
-        size -= 1
-        if size > 0:
-            # pop: move the hole down to a leaf along the smaller children, then sift the
-            # last entry up from there (Floyd's bottom-up variant: fewer comparisons)
-            i = 0
-            while True:
-                c = 2 * i + 1
-                if c >= size:
-                    break
-                if c + 1 < size and _less(hk[c + 1, 0], hk[c + 1, 1], hk[c, 0], hk[c, 1]):
-                    c += 1
-                hk[i, 0] = hk[c, 0]
-                hk[i, 1] = hk[c, 1]
-                hv[i] = hv[c]
-                i = c
-            lf = hk[size, 0]
-            lh = hk[size, 1]
-            lv = hv[size]
-            while i > 0:
-                q = (i - 1) // 2
-                if _less(lf, lh, hk[q, 0], hk[q, 1]):
-                    hk[i, 0] = hk[q, 0]
-                    hk[i, 1] = hk[q, 1]
-                    hv[i] = hv[q]
-                    i = q
-                else:
-                    break
-            hk[i, 0] = lf
-            hk[i, 1] = lh
-            hv[i] = lv
+    fmin = h0  # f of the last entry taken from the heap
+    top = 0  # entries on the plateau stack
+    pos = np.full(n, -1, dtype=np.int32)  # where each cell sits in the heap, -1 when not there
+    pos[s] = 0
+    while size > 0 or top > 0:
+        if top > 0:
+            top -= 1
+            u = stack[top]
+        else:
+            u = hv[0]
+            fmin = hk[0, 0]
+            pos[u] = -1
+            size -= 1
+            if size > 0:
+                # pop: move the hole down to a leaf along the smaller children, then sift the
+                # last entry up from there (Floyd's bottom-up variant: fewer comparisons)
+                i = 0
+                while True:
+                    c = 2 * i + 1
+                    if c >= size:
+                        break
+                    if c + 1 < size and _less(hk[c + 1, 0], hk[c + 1, 1], hk[c, 0], hk[c, 1]):
+                        c += 1
+                    hk[i, 0] = hk[c, 0]
+                    hk[i, 1] = hk[c, 1]
+                    w = hv[c]
+                    hv[i] = w
+                    pos[w] = i
+                    i = c
+                lf = hk[size, 0]
+                lh = hk[size, 1]
+                lv = hv[size]
+                while i > 0:
+                    q = (i - 1) // 2
+                    if _less(lf, lh, hk[q, 0], hk[q, 1]):
+                        hk[i, 0] = hk[q, 0]
+                        hk[i, 1] = hk[q, 1]
+                        w = hv[q]
+                        hv[i] = w
+                        pos[w] = i
+                        i = q
+                    else:
+                        break
+                hk[i, 0] = lf
+                hk[i, 1] = lh
+                hv[i] = lv
+                pos[lv] = i
         if free[u] == 255:
-            continue  # an outdated entry (lazy deletion)
+            continue  # expanded already (it went on the plateau stack after entering the heap)
         gu = g[u]
-        free[u] = 255  # closed (255 is above every cost + 1)
+        free[u] = 255
         expanded += 1
         if u == t:
             found = True
@@ -150,7 +177,7 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
             step = 1.0
             if k >= 4:
                 if free[u + side_a[k]] == 0 or free[u + side_b[k]] == 0:
-                    continue  # no corner cutting
+                    continue
                 step = SQRT2
             nd = gu + step * (1.0 + scale * (fv - 1))
             if nd < g[v]:
@@ -161,29 +188,44 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
                     dr = abs(ur + drs[k] - gr)
                     dc = abs(uc + dcs[k] - gc)
                     h = max(dr, dc) + (SQRT2 - 1.0) * min(dr, dc)
-                if size == cap:
-                    cap *= 2
-                    nk = np.empty((cap, 2))
-                    nv = np.empty(cap, dtype=np.int32)
-                    nk[:size] = hk[:size]
-                    nv[:size] = hv[:size]
-                    hk = nk
-                    hv = nv
                 f = nd + h
-                i = size
-                size += 1
+                if heur and f <= fmin + _TIE_EPS:
+                    # f as low as the heap's minimum: expand it next, without the heap
+                    if top == scap:
+                        scap *= 2
+                        ns = np.empty(scap, dtype=np.int32)
+                        ns[:top] = stack[:top]
+                        stack = ns
+                    stack[top] = v
+                    top += 1
+                    continue
+                i = pos[v]
+                if i < 0:  # not in the heap: push; else decrease its key in place
+                    if size == cap:
+                        cap *= 2
+                        nk = np.empty((cap, 2))
+                        nv = np.empty(cap, dtype=np.int32)
+                        nk[:size] = hk[:size]
+                        nv[:size] = hv[:size]
+                        hk = nk
+                        hv = nv
+                    i = size
+                    size += 1
                 while i > 0:
                     q = (i - 1) // 2
                     if _less(f, h, hk[q, 0], hk[q, 1]):
                         hk[i, 0] = hk[q, 0]
                         hk[i, 1] = hk[q, 1]
-                        hv[i] = hv[q]
+                        w = hv[q]
+                        hv[i] = w
+                        pos[w] = i
                         i = q
                     else:
                         break
                 hk[i, 0] = f
                 hk[i, 1] = h
                 hv[i] = v
+                pos[v] = i
     return g, parent, expanded, found
 
 

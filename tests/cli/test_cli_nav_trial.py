@@ -1,0 +1,128 @@
+"""``seeknav nav-trial``: a short run on a small room with a prepared map (outputs, per-goal
+fields, the localizers) and the one-line exit-2 errors for bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from seeknav.cli.main import main
+from seeknav.io.map_server import write_map
+from seeknav.slam.grid import OccupancyGrid
+
+ROOM = """\
+name: small-room
+seed: 3
+world:
+  walls:
+    - {{polyline: [[0, 0], [4, 0], [4, 3], [0, 3]], closed: true}}
+  boxes:
+    - {{center: [2.0, 2.3], size: [0.6, 0.6], height: 0.8}}
+goals:
+  - [2.0, 1.0]
+  - {goal2}
+robot:
+  kind: differential
+  start: {{x: 0.7, y: 1.2, theta_deg: 0}}
+  radius: 0.22
+  laser: {{model: urg-04lx, height: 0.3, range_noise: 0.01}}
+  motion: {{max_speed: 0.4, max_turn_rate: 1.2}}
+"""
+
+
+def write_room(tmp_path, goal2="[3.3, 2.0]"):
+    path = tmp_path / "room.yaml"
+    path.write_text(ROOM.format(goal2=goal2))
+    return path
+
+
+def write_room_map(tmp_path, *, empty=False):
+    """The true map of ROOM (free inside, walls and the box occupied, unknown outside)."""
+    res = 0.05
+    grid = OccupancyGrid.covering((-0.25, -0.25, 4.25, 3.25), resolution=res)
+    rows, cols = grid.shape
+    cells = np.indices((rows, cols)).reshape(2, -1).T
+    x, y = grid.cell_to_world(cells).T
+    occ = np.full(rows * cols, -1, dtype=np.int16)
+    inside = (x > 0) & (x < 4) & (y > 0) & (y < 3)
+    occ[inside] = 0
+    wall = (np.abs(x) < res) | (np.abs(x - 4) < res) | (np.abs(y) < res) | (np.abs(y - 3) < res)
+    box = (np.abs(x - 2.0) <= 0.3 + res / 2) & (np.abs(y - 2.3) <= 0.3 + res / 2)
+    occ[(wall | box) & (x > -res) & (x < 4 + res) & (y > -res) & (y < 3 + res)] = 100
+    if empty:
+        occ[:] = -1
+    grid = OccupancyGrid.from_occupancy(occ.reshape(rows, cols), resolution=res, origin=grid.origin)
+    path = tmp_path / ("empty.yaml" if empty else "room_map.yaml")
+    write_map(grid, path)
+    return path
+
+
+def run(args, capsys):
+    code = main(["nav-trial", *map(str, args)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("localization", ["odometry", "laser-odometry", "slam"])
+def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localization):
+    out = tmp_path / "out"
+    code, stdout, _ = run(["--scenario", write_room(tmp_path), "--map", write_room_map(tmp_path), "--trials", 1,
+                           "--goal-timeout", 40, "--localization", localization, "--out", out, "--json"], capsys)
+    assert code == 0
+    report = json.loads(stdout)
+    assert report == json.loads((out / "nav_trial.json").read_text())
+    assert report["localization"] == localization and report["scenario"] == "small-room"
+    (trial,) = report["trials"]
+    assert [g["goal"] for g in trial["goals"]] == [1, 2]
+    for g, xy in zip(trial["goals"], ([2.0, 1.0], [3.3, 2.0])):
+        assert g["xy"] == xy
+        assert g["reached"] is True and "reason" not in g, g
+        assert 0 < g["time_s"] < 40
+        assert g["true_error_m"] <= 0.3
+    assert report["summary"]["goals_reached"] == 2 and report["summary"]["goals_total"] == 2
+    assert report["summary"]["median_time_s"] == pytest.approx(np.median([g["time_s"] for g in trial["goals"]]))
+    assert trial["localization"]["method"] == localization
+    if localization == "slam":
+        assert trial["localization"]["scans"] > 10 and trial["localization"]["final_error_m"] < 0.1
+    table = (out / "nav_trial.md").read_text()
+    row = [line for line in table.splitlines() if line.startswith("| 1 |")]
+    assert row and row[0].count(" s |") == 2
+    assert (out / "nav_trial.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (out / "map.yaml").exists()  # the given map is used, not explored
+
+
+def test_a_goal_not_reached_in_time_is_off_track_with_the_reason(tmp_path, capsys):
+    code, stdout, _ = run(["--scenario", write_room(tmp_path), "--map", write_room_map(tmp_path), "--trials", 1,
+                           "--goal-timeout", 2, "--out", tmp_path / "out", "--json"], capsys)
+    assert code == 0
+    report = json.loads(stdout)
+    for g in report["trials"][0]["goals"]:
+        assert g["reached"] is False and g["reason"] == "timeout" and g["time_s"] == pytest.approx(2.0, abs=0.15)
+    assert report["summary"]["goals_reached"] == 0 and report["summary"]["median_time_s"] is None
+    assert "off track (timeout)" in (tmp_path / "out" / "nav_trial.md").read_text()
+
+
+@pytest.mark.parametrize(
+    ("goal2", "needle"),
+    [("[6.0, 1.0]", "goal 2 (6.00, 1.00) is outside the world"),
+     ("[2.0, 2.3]", "goal 2 (2.00, 2.30) is inside an obstacle"),
+     ("[3.9, 1.5]", "closer than the robot radius")],
+)
+def test_a_bad_goal_in_the_scenario_file_exits_2_with_one_line(tmp_path, capsys, goal2, needle):
+    out = tmp_path / "out"
+    code, _, err = run(["--scenario", write_room(tmp_path, goal2=goal2), "--trials", 1, "--out", out], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "room.yaml:10" in lines[0] and "goals[1]" in lines[0] and needle in lines[0]
+    assert not out.exists()  # nothing written
+
+
+def test_an_empty_map_exits_2_with_one_line(tmp_path, capsys):
+    code, _, err = run(["--scenario", write_room(tmp_path), "--map", write_room_map(tmp_path, empty=True),
+                        "--trials", 1, "--out", tmp_path / "out"], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "empty.yaml" in lines[0] and "map is empty" in lines[0], err
