@@ -45,11 +45,10 @@ test: install
 	$(BIN)/python -m pytest -q
 
 bench: install
-	$(BIN)/python benchmarks/bench_raycast.py
-	$(BIN)/python benchmarks/bench_render.py
-	$(BIN)/python benchmarks/ekf_consistency.py --plot benchmarks/results/ekf_walk.png
-	$(BIN)/python benchmarks/fractional_control.py
-	$(BIN)/python benchmarks/urg_stream.py
+	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	cd benchmarks && for b in bench_raycast bench_render homography scan_matching posegraph slam \
+	    ekf_consistency fractional_control planning urg_stream missions; do \
+	  echo "== $$b"; ../$(BIN)/python $$b.py || exit 1; done
 
 clean:
 	rm -rf $(VENV) demo-out sim-out .pytest_cache
