@@ -17,6 +17,7 @@ COMMANDS = {
     "sim": "seeknav.cli.sim",
     "nav-trial": "seeknav.cli.nav_trial",
     "demo": "seeknav.cli.demo",
+    "find-object": "seeknav.cli.find_object",
     "scenarios": "seeknav.cli.scenarios",
     "odom": "seeknav.cli.odom",
     "lines": "seeknav.cli.lines",

@@ -84,28 +84,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 # takes each new scan with the wheel odometry read at it, ``pose`` gives the pose now from the
 # wheel odometry now (the wheel increment since the last scan is added to the last estimate),
 # ``stuck`` hears the navigator's laser motion check say the body is not moving.
-class _OdometryLocalizer:
-    """``map_T_base = map_T_odom @ odom_T_base``, from the known start; reset on a stuck event."""
-
-    name = "odometry"
-
-    def __init__(self, start: Any) -> None:
-        self.map_T_odom = start
-
-    def observe(self, scan: Any, odom_T_base: Any) -> None:
-        """Wheel odometry uses no scans."""
-
-    def pose(self, odom_T_base: Any) -> Any:
-        return self.map_T_odom @ odom_T_base
-
-    def stuck(self, then: Any, odom_T_base: Any) -> None:
-        from seeknav.geometry import Pose2
-
-        now = self.pose(odom_T_base)
-        fixed = Pose2(then.x, then.y, now.theta)  # turning still worked; the translation did not happen
-        self.map_T_odom = fixed @ odom_T_base.inverse()
-
-
 class _ScanLocalizer:
     """Shared part of the laser localizers: ``map_T_base`` at the last scan, wheel increments since.
 
@@ -248,9 +226,11 @@ def _watch_slip(navigator: Any, localizer: Any) -> None:
 
 def _make_localizer(kind: str, scenario: Any) -> Any:
     """The localizer named ``kind`` (one of :data:`LOCALIZATIONS`) for a fresh run of ``scenario``."""
+    from seeknav.planning.drive import OdometryLocalizer
+
     start = scenario.robot.start
     if kind == "odometry":
-        return _OdometryLocalizer(start)
+        return OdometryLocalizer(start)
     mount = scenario.robot.laser.base_T_laser
     if kind == "laser-odometry":
         return _LaserOdometryLocalizer(start, base_T_laser=mount)
