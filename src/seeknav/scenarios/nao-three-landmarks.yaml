@@ -30,10 +30,10 @@ robot:
   camera: {model: nao, rate_hz: 5, noise_sigma: 2.0, lighting_sigma: 0.05}
   motion: {step_period: 0.4, max_step_x: 0.06, drift_deg_per_m: 3.0}
 
-# What `seeknav sim` drives when no mission runs: look around, walk towards F1, turn to F2.
+# What `seeknav sim` drives when no mission runs: look around, walk past F1 towards F2.
 script:
   - {turn_deg: -120}
   - {forward: 1.2}
-  - {turn_deg: 60}
+  - {turn_deg: 45}
   - {forward: 1.0}
   - {wait: 1.0}
