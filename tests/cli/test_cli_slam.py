@@ -49,7 +49,8 @@ def test_slam_writes_its_files(tmp_path, capsys):
     grid = read_map(out / "map.yaml")
     assert grid.occupied_mask().any() and grid.free_mask().any()
     assert report["scans"] == 12 and report["wall_time_s"] > 0 and report["peak_memory_mb"] > 0
-    assert report["mean_s_per_scan"] == pytest.approx(report["wall_time_s"] / 12, rel=1e-3)
+    # both are rounded in the report (wall time to the millisecond)
+    assert report["mean_s_per_scan"] == pytest.approx(report["wall_time_s"] / 12, rel=1e-3, abs=1e-4)
     assert report["real_time_factor"] > 0
     assert report["stamps_increasing"] is True
     assert json.loads((out / "report.json").read_text())["scans"] == 12
