@@ -16,15 +16,15 @@ import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Callable
 
-import cv2
 import numpy as np
-import yaml
 
 from seeknav.assets import texture_path
 from seeknav.errors import ConfigError
 from seeknav.geometry import Pose2
+# YAML with lines (file:line: field errors), shared with the recognition-trial manifests
+from seeknav.io.yaml_lines import Fields as _Fields, YamlDoc as _Doc, describe_value as _kind, read_vector as _vector
 from seeknav.sensors.camera import CameraMount, PinholeCamera, nao_head_camera, wheeled_robot_camera
 from seeknav.sensors.laser import HOKUYO_URG04LX, SICK_LMS200_1DEG_181, LaserSpec
 from seeknav.sim.motion import DifferentialDriveParams, HumanoidWalkParams
@@ -107,159 +107,6 @@ class Scenario:
     source: str = "<memory>"
 
 
-# ------------------------------------------------------------------------------- YAML with lines
-class _Doc:
-    """YAML data plus the line of every node, for messages that name file, line and field."""
-
-    def __init__(self, text: str, source: str) -> None:
-        self.source = source
-        self.lines: dict[str, int] = {}
-        try:
-            node = yaml.compose(text, Loader=yaml.SafeLoader)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise ConfigError(
-                f"not valid YAML: {problem}", source=source, line=None if mark is None else mark.line + 1
-            ) from None
-        if node is None:
-            raise ConfigError("the file is empty", source=source)
-        self.data = self._to_python(node, "")
-
-    def _to_python(self, node: yaml.Node, path: str) -> Any:
-        self.lines[path] = node.start_mark.line + 1
-        if isinstance(node, yaml.MappingNode):
-            out: dict[str, Any] = {}
-            for key_node, value_node in node.value:
-                key = str(key_node.value)
-                if key in out:
-                    raise ConfigError(
-                        f"duplicate key {key!r}", source=self.source, line=key_node.start_mark.line + 1, field=path or None
-                    )
-                child = f"{path}.{key}" if path else key
-                out[key] = self._to_python(value_node, child)
-            return out
-        if isinstance(node, yaml.SequenceNode):
-            return [self._to_python(v, f"{path}[{i}]") for i, v in enumerate(node.value)]
-        loader = yaml.SafeLoader("")
-        try:
-            return loader.construct_object(node, deep=True)
-        finally:
-            loader.dispose()
-
-    def error(self, path: str, message: str) -> ConfigError:
-        line = self.lines.get(path)
-        probe = path
-        while line is None and probe:
-            probe = probe.rsplit(".", 1)[0] if "." in probe else ""
-            line = self.lines.get(probe)
-        return ConfigError(message, source=self.source, line=line, field=path or None)
-
-
-class _Fields:
-    """Typed access to one mapping of a scenario, reporting errors with their field path."""
-
-    def __init__(self, doc: _Doc, data: Any, path: str) -> None:
-        if not isinstance(data, dict):
-            raise doc.error(path, f"expected a mapping, got {_kind(data)}")
-        self.doc, self.data, self.path = doc, data, path
-        self.used: set[str] = set()
-
-    def _p(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, default: Any = ...) -> Any:
-        self.used.add(key)
-        if key not in self.data:
-            if default is ...:
-                raise self.doc.error(self._p(key), "missing")
-            return default
-        return self.data[key]
-
-    def number(self, key: str, default: Any = ..., *, min: float | None = None, max: float | None = None,
-               positive: bool = False) -> float:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.doc.error(self._p(key), f"expected a number, got {_kind(value)}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise self.doc.error(self._p(key), f"must be finite, got {value}")
-        if positive and value <= 0:
-            raise self.doc.error(self._p(key), f"must be > 0, got {value:g}")
-        if min is not None and value < min:
-            raise self.doc.error(self._p(key), f"must be >= {min:g}, got {value:g}")
-        if max is not None and value > max:
-            raise self.doc.error(self._p(key), f"must be <= {max:g}, got {value:g}")
-        return value
-
-    def integer(self, key: str, default: Any = ...) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.doc.error(self._p(key), f"expected an integer, got {_kind(value)}")
-        return int(value)
-
-    def string(self, key: str, default: Any = ..., *, choices: tuple[str, ...] | None = None) -> str:
-        value = self.raw(key, default)
-        if not isinstance(value, str):
-            raise self.doc.error(self._p(key), f"expected a string, got {_kind(value)}")
-        if choices is not None and value not in choices:
-            raise self.doc.error(self._p(key), f"must be one of {', '.join(choices)}, got {value!r}")
-        return value
-
-    def boolean(self, key: str, default: Any = ...) -> bool:
-        value = self.raw(key, default)
-        if not isinstance(value, bool):
-            raise self.doc.error(self._p(key), f"expected true or false, got {_kind(value)}")
-        return value
-
-    def vector(self, key: str, n: int, default: Any = ...) -> tuple[float, ...]:
-        value = self.raw(key, default)
-        return _vector(self.doc, value, self._p(key), n)
-
-    def mapping(self, key: str, *, optional: bool = True) -> "_Fields":
-        value = self.raw(key, {} if optional else ...)
-        return _Fields(self.doc, value, self._p(key))
-
-    def items(self, key: str) -> Iterator[tuple[str, Any]]:
-        value = self.raw(key, [])
-        if not isinstance(value, list):
-            raise self.doc.error(self._p(key), f"expected a list, got {_kind(value)}")
-        for i, item in enumerate(value):
-            yield f"{self._p(key)}[{i}]", item
-
-    def finish(self) -> None:
-        """Reject keys that nothing read (a typo must not pass silently)."""
-        unknown = [k for k in self.data if k not in self.used]
-        if unknown:
-            raise self.doc.error(self._p(unknown[0]), f"unknown field (known here: {', '.join(sorted(self.used))})")
-
-
-def _kind(value: Any) -> str:
-    """A short description of a wrong value for an error message."""
-    if value is None:
-        return "nothing"
-    if isinstance(value, dict):
-        return "a mapping"
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _vector(doc: _Doc, value: Any, path: str, n: int) -> tuple[float, ...]:
-    if (
-        not isinstance(value, list)
-        or len(value) != n
-        or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
-    ):
-        raise doc.error(path, f"expected a list of {n} numbers, got {_kind(value)}")
-    out = tuple(float(v) for v in value)
-    if not all(math.isfinite(v) for v in out):
-        raise doc.error(path, f"must be finite, got {list(value)}")
-    return out
-
-
 def _pose(f: _Fields, key: str, default: Pose2 | None = None) -> Pose2:
     if not f.has(key) and default is not None:
         f.used.add(key)
@@ -281,7 +128,13 @@ def _texture(doc: _Doc, name: str, path: str) -> np.ndarray:
             candidate = texture_path(name)
         except FileNotFoundError as exc:
             raise doc.error(path, str(exc)) from None
-    image = cv2.imread(str(candidate), cv2.IMREAD_GRAYSCALE)
+    from seeknav.errors import BadInput
+    from seeknav.io.images import read_gray  # quiet about broken files (libpng prints its errors itself)
+
+    try:
+        image = read_gray(candidate)
+    except BadInput:
+        image = None
     if image is None or image.size == 0 or min(image.shape) < 8:
         raise doc.error(path, f"{candidate} is not a readable image of at least 8x8 pixels")
     return image
@@ -465,13 +318,20 @@ def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
     name = top.string("name")
     description = top.string("description", "")
     seed = top.integer("seed", 0)
+    if seed < 0:
+        raise doc.error("seed", f"must be >= 0, got {seed}")
+    _check_extent(doc)
     walls, boxes = _world(doc, top.mapping("world", optional=False))
     posters = _posters(doc, top, "landmarks")
     robot = _robot(doc, top.mapping("robot", optional=False))
     goals = tuple(tuple(_vector(doc, g, p, 2)) for p, g in top.items("goals"))
     script = _script(doc, top)
     top.finish()
-    world = World(walls=tuple(walls), boxes=tuple(boxes), posters=tuple(posters))
+    try:  # what the world model itself rejects (a box too thin to have four distinct corners...)
+        world = World(walls=tuple(walls), boxes=tuple(boxes), posters=tuple(posters))
+        world.obstacle_segments()
+    except ValueError as exc:
+        raise doc.error("world", str(exc)) from None
     scenario = Scenario(
         name=name,
         description=description,
@@ -484,6 +344,33 @@ def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
     )
     _check_start(doc, scenario)
     return scenario
+
+
+MAX_EXTENT = 10_000.0
+"""Largest coordinate or size (metres) a scenario may give: a world beyond it is a typo, and
+its maps would not fit in memory."""
+
+
+def _check_extent(doc: _Doc) -> None:
+    """Reject a number in the world, the landmarks, the goals or the start pose beyond :data:`MAX_EXTENT`."""
+
+    def walk(value: object, path: str) -> None:
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if not str(key).endswith("_deg"):
+                    walk(item, f"{path}.{key}" if path else str(key))
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                walk(item, f"{path}[{i}]")
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and abs(value) > MAX_EXTENT:
+            raise doc.error(path, f"{value:g} m is beyond the {MAX_EXTENT:g} m a scenario may span")
+
+    data = doc.data if isinstance(doc.data, dict) else {}
+    for key in ("world", "landmarks", "goals"):
+        walk(data.get(key), key)
+    robot = data.get("robot")
+    if isinstance(robot, dict):
+        walk(robot.get("start"), "robot.start")
 
 
 def _check_start(doc: _Doc, scenario: Scenario) -> None:
