@@ -54,7 +54,7 @@ class BadInput(SeeknavError, ValueError):
                 where += f":{self.line}"
             where += ": "
         what = f"{self.field}: " if self.field else ""
-        return f"{where}{what}{self.message}".replace("\n", " ")
+        return " ".join(f"{where}{what}{self.message}".splitlines())
 
 
 class ConfigError(BadInput):

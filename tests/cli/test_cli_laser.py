@@ -39,8 +39,10 @@ def test_laser_records_scans_into_a_bag(tmp_path, capsys):
 def test_laser_needs_out_and_a_reachable_port(tmp_path, capsys):
     assert main(["laser", "--port", str(tmp_path / "none")]) == 2
     assert "--out" in capsys.readouterr().err
-    assert main(["laser", "--port", str(tmp_path / "none"), "--out", str(tmp_path / "b"), "--scans", "1"]) == 1
-    assert "cannot open" in capsys.readouterr().err
+    # a port with no sensor is bad input (exit 2), one line naming the port
+    assert main(["laser", "--port", str(tmp_path / "none"), "--out", str(tmp_path / "b"), "--scans", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "cannot open" in err and f"{tmp_path / 'none'}: --port:" in err
     assert not (tmp_path / "b").exists()
 
 

@@ -9,7 +9,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["describe", "add_seed", "add_out", "add_json", "progress", "print_json", "ensure_out_dir"]
+__all__ = ["describe", "add_seed", "seed_value", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
+           "ensure_out_file"]
 
 
 def describe(doc: str | None) -> str:
@@ -17,11 +18,22 @@ def describe(doc: str | None) -> str:
     return (doc or "").replace("``", "")
 
 
+def seed_value(text: str) -> int:
+    """A ``--seed``: a non-negative integer (what ``numpy.random.default_rng`` accepts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
+    return value
+
+
 def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:
     """``--seed``: with ``default=None`` the seed defaults to the scenario's own."""
     what = "the scenario's own seed" if default is None else str(default)
     parser.add_argument(
-        "--seed", type=int, default=default,
+        "--seed", type=seed_value, default=default,
         help=f"seed of the run's random generator (default: {what}); the same seed gives the same result",
     )
 
@@ -38,13 +50,35 @@ def add_json(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
 
 
-def ensure_out_dir(path: Path) -> Path:
-    """Create the output folder (and parents); a file in the way is a usage error."""
+def ensure_out_dir(path: Path, option: str = "--out") -> Path:
+    """Create the output folder (and parents); a file in the way is a usage error naming ``option``."""
     from seeknav.errors import BadInput
 
     if path.exists() and not path.is_dir():
-        raise BadInput("exists and is not a folder", source=path, field="--out")
-    path.mkdir(parents=True, exist_ok=True)
+        raise BadInput("exists and is not a folder", source=path, field=option)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInput(f"cannot create the folder: {exc.strerror or exc.__class__.__name__}", source=path,
+                       field=option) from None
+    return path
+
+
+def ensure_out_file(path: Path, option: str) -> Path:
+    """Check that ``path`` can be an output file: not a folder, and in a folder that is one
+    (created when missing); a usage error otherwise, naming the file and ``option``."""
+    from seeknav.errors import BadInput
+
+    if path.is_dir():
+        raise BadInput("is a folder, not a file", source=path, field=option)
+    parent = path.parent
+    if parent.exists() and not parent.is_dir():
+        raise BadInput(f"{parent} is not a folder", source=path, field=option)
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BadInput(f"cannot create its folder: {exc.strerror or exc.__class__.__name__}", source=path,
+                       field=option) from None
     return path
 
 

@@ -216,11 +216,33 @@ def run_landmark_mission(
     return report
 
 
+def _check_options(args: argparse.Namespace, total_landmarks: int) -> None:
+    """Bad option values are usage errors (exit 2) naming the option, before anything runs."""
+    import math
+
+    from seeknav.errors import BadInput
+
+    checks = (
+        ("--turn-deg", args.turn_deg, 0 < args.turn_deg < 360, "must be in (0, 360) degrees"),
+        ("--safe-distance", args.safe_distance, args.safe_distance > 0 and math.isfinite(args.safe_distance),
+         "must be a positive number of metres"),
+        ("--min-score", args.min_score, args.min_score >= 1, "must be at least 1"),
+        ("--forward-landmarks", args.forward_landmarks, 1 <= args.forward_landmarks <= total_landmarks,
+         f"must be 1 to {total_landmarks}"),
+        ("--max-time", args.max_time, args.max_time > 0 and math.isfinite(args.max_time),
+         "must be a positive number of seconds"),
+    )
+    for option, value, ok, rule in checks:
+        if not ok:
+            raise BadInput(f"{rule}, got {value}", field=option)
+
+
 def run(args: argparse.Namespace) -> int:
     from seeknav.mission.landmark import LandmarkMissionConfig
 
     from seeknav.sim.scenario import load_scenario
 
+    _check_options(args, LandmarkMissionConfig().total_landmarks)
     scenario = load_scenario(args.scenario)
     config = LandmarkMissionConfig(turn_deg=args.turn_deg, safe_distance=args.safe_distance,
                                    min_score=args.min_score, forward_landmarks=args.forward_landmarks,

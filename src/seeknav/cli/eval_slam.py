@@ -36,6 +36,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.pairs < 1:
         raise BadInput(f"must be >= 1, got {args.pairs}", field="--pairs")
+    if not (args.max_dt >= 0 and np.isfinite(args.max_dt)):
+        raise BadInput(f"must be a non-negative number of seconds, got {args.max_dt}", field="--max-dt")
     est_t, est = read_tum(args.estimate)
     ref_t, ref = read_tum(args.reference)
     try:

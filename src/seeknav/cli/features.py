@@ -11,7 +11,7 @@ import argparse
 import time
 from pathlib import Path
 
-from seeknav.cli.common import add_json, add_seed, print_json
+from seeknav.cli.common import add_json, add_seed, ensure_out_file, print_json
 
 
 def add_method(p: argparse.ArgumentParser, default: str = "harris-sift", *, baseline: bool = False) -> None:
@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.io.keypoints import write_keypoints
     from seeknav.vision.features import create_method
 
+    ensure_out_file(args.out, "--out")
     img = read_gray(args.image)
     method = create_method(args.method, **method_options(args))
     t0 = time.perf_counter()

@@ -18,8 +18,9 @@ import math
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from seeknav.cli.common import add_json, add_seed, describe, print_json, progress
 
@@ -59,6 +60,32 @@ def _positive(value: float | None, option: str) -> float | None:
     return value
 
 
+@contextmanager
+def open_sensor(port: str, *, timeout: float = 1.0) -> Iterator[Any]:
+    """The URG-04LX at ``port``, open and shaken hands with, closed at the end of the block.
+
+    A port that cannot be opened, or where no sensor answers the handshake, is bad input
+    (:class:`~seeknav.errors.BadInput` naming the port and ``--port``); a failure after that
+    is the driver's own error (a run that could not finish).
+    """
+    from seeknav.drivers.errors import DriverError
+    from seeknav.drivers.urg import UrgDriver
+    from seeknav.errors import BadInput
+
+    driver = UrgDriver(port, timeout=timeout)
+    try:
+        driver.open()
+    except DriverError as exc:
+        message = str(exc)
+        if message.startswith(f"{port}: "):
+            message = message[len(port) + 2:]
+        raise BadInput(f"no URG-04LX there: {message}", source=port, field="--port") from None
+    try:
+        yield driver
+    finally:
+        driver.close()
+
+
 def record(port: str, out: Path, *, scans: int | None = None, duration: float | None = None,
            topic: str = "/scan", encoding: int = 3, timeout: float = 1.0,
            show_progress: bool | None = None) -> dict[str, Any]:
@@ -67,7 +94,6 @@ def record(port: str, out: Path, *, scans: int | None = None, duration: float | 
     Stops after ``scans`` scans, ``duration`` seconds or Ctrl-C (whichever comes first; with
     neither, at Ctrl-C). The bag holds every scan yielded before the stop.
     """
-    from seeknav.drivers.urg import UrgDriver
     from seeknav.io.ros2bag import Ros2BagWriter
 
     count = 0
@@ -75,7 +101,7 @@ def record(port: str, out: Path, *, scans: int | None = None, duration: float | 
     interrupted = False
     started = time.monotonic()
     total = float(scans) if scans is not None else (duration or 0.0)
-    with UrgDriver(port, timeout=timeout) as laser, Ros2BagWriter(out, overwrite=True) as bag, \
+    with open_sensor(port, timeout=timeout) as laser, Ros2BagWriter(out, overwrite=True) as bag, \
             progress(total, f"laser {port}", enabled=show_progress if total else False) as update:
         info = laser.info
         try:

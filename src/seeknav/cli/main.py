@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 from seeknav import __version__
 
@@ -24,16 +24,28 @@ COMMANDS = {
     "eval-slam": "seeknav.cli.eval_slam",
     "slam": "seeknav.cli.slam",
     "laser": "seeknav.cli.laser",
+    "convert": "seeknav.cli.convert",
+    "info": "seeknav.cli.info",
     "features": "seeknav.cli.features",
     "match": "seeknav.cli.match",
     "recognize": "seeknav.cli.recognize",
+    "recog-trial": "seeknav.cli.recog_trial",
 }
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (exit code 2), like every
+    other bad-input error of seeknav; ``--help`` still prints the full usage."""
+
+    def error(self, message: str) -> "NoReturn":  # type: ignore[override]
+        text = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {text} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     import importlib
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="seeknav",
         description="Robot navigation with recognition: a 2D laser, a camera, maps, plans and missions.",
         epilog="Run 'seeknav COMMAND --help' for the options of a command.",
@@ -49,7 +61,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     from seeknav.errors import BadInput, SeeknavError
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # reported by the subcommand's parser, so the message names the subcommand
+        subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        subparsers.choices.get(getattr(args, "command", None), parser).error(
+            f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "command", None):
         parser.print_help()
         return 2

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, print_json
+from seeknav.cli.common import add_json, add_seed, ensure_out_file, print_json
 from seeknav.cli.features import add_method, method_options
 
 
@@ -39,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.vision.homography import estimate_homography
     from seeknav.vision.matching import match_features
 
+    if args.draw is not None:
+        ensure_out_file(args.draw, "--draw")
     a, b = read_gray(args.image1), read_gray(args.image2)
     method = create_method(args.method, **method_options(args))
     rng = np.random.default_rng(args.seed)

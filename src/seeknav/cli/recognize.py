@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_dir
+from seeknav.cli.common import add_json, add_seed, ensure_out_dir, ensure_out_file
 from seeknav.cli.features import add_method, method_options
 
 
@@ -52,6 +52,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.scenes:
         raise BadInput("no scene images: give them before --train, or after '--' (--train A.png B.png -- SCENE)",
                        field="SCENE")
+    if args.min_score < 1:
+        raise BadInput(f"must be at least 1, got {args.min_score}", field="--min-score")
+    if args.save_model is not None:
+        ensure_out_file(args.save_model, "--save-model")
     rng = np.random.default_rng(args.seed)
     color = args.method == "color-contour"
     if len(args.train) == 1 and args.train[0].suffix == ".npz":
@@ -72,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
         save_object_model(args.save_model, recognizer.model)
     if args.draw is not None:
-        ensure_out_dir(args.draw)
+        ensure_out_dir(args.draw, "--draw")
     for scene_path in args.scenes:
         scene = read_color(scene_path) if color else read_gray(scene_path)
         t0 = time.perf_counter()

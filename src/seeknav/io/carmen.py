@@ -219,6 +219,9 @@ def _parse_flaser(
         spec = sick_lms_for_beams(n)
     except ValueError as exc:
         raise BadInput(str(exc), source=source, line=line, field="num_readings") from None
+    if not range_max > spec.range_min:
+        raise BadInput(f"the maximum range {range_max:g} m is not above the laser's minimum {spec.range_min:g} m",
+                       source=source, line=line, field="robot_front_laser_max")
     expected = 2 + n + 6 + 3
     if len(tokens) != expected:
         raise BadInput(

@@ -8,6 +8,7 @@ black (0), free cells white (254) and unknown cells grey (205), as ``map_saver``
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import cv2
@@ -16,6 +17,7 @@ import yaml
 
 from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path, write_text_atomic
+from seeknav.io.images import decode_image
 from seeknav.slam.grid import OccupancyGrid
 
 __all__ = ["write_map", "read_map", "map_image"]
@@ -75,22 +77,50 @@ def read_map(yaml_path: str | Path) -> OccupancyGrid:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise BadInput("not valid YAML", source=yaml_path, line=None if mark is None else mark.line + 1) from None
+    except (ValueError, TypeError, OverflowError) as exc:  # a tagged value that does not convert (!!int x)
+        raise BadInput(f"not valid YAML: {exc}", source=yaml_path) from None
+    except RecursionError:
+        raise BadInput("not valid YAML: nested too deeply", source=yaml_path) from None
     if not isinstance(meta, dict):
         raise BadInput("expected a mapping of map fields", source=yaml_path)
     for key in ("image", "resolution", "origin"):
         if key not in meta:
             raise BadInput("missing", source=yaml_path, field=key)
+
+    def number(value: object) -> bool:
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            return False
+        try:
+            return math.isfinite(value)
+        except OverflowError:  # an integer beyond any float
+            return False
+
+    if not isinstance(meta["image"], str) or not meta["image"]:
+        raise BadInput(f"expected the image file name, got {meta['image']!r}", source=yaml_path, field="image")
     resolution = meta["resolution"]
-    if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) or not resolution > 0:
+    if not (number(resolution) and resolution > 0):
         raise BadInput(f"must be a positive number, got {resolution!r}", source=yaml_path, field="resolution")
     origin = meta["origin"]
-    if not (isinstance(origin, list) and len(origin) == 3 and all(isinstance(v, (int, float)) for v in origin)):
-        raise BadInput(f"expected [x, y, yaw], got {origin!r}", source=yaml_path, field="origin")
-    negate = bool(meta.get("negate", 0))
-    occ_t = float(meta.get("occupied_thresh", 0.65))
-    free_t = float(meta.get("free_thresh", 0.196))
-    image_path = (yaml_path.parent / str(meta["image"])).resolve()
-    img = cv2.imread(str(image_path), cv2.IMREAD_GRAYSCALE)
+    if not (isinstance(origin, list) and len(origin) == 3 and all(number(v) for v in origin)):
+        raise BadInput(f"expected [x, y, yaw] (finite numbers), got {origin!r}", source=yaml_path, field="origin")
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1):  # also False and True
+        raise BadInput(f"must be 0 or 1, got {negate!r}", source=yaml_path, field="negate")
+    thresholds = {}
+    for key, default in (("occupied_thresh", 0.65), ("free_thresh", 0.196)):
+        value = meta.get(key, default)
+        if not (number(value) and 0.0 <= value <= 1.0):
+            raise BadInput(f"must be a number in [0, 1], got {value!r}", source=yaml_path, field=key)
+        thresholds[key] = float(value)
+    occ_t, free_t = thresholds["occupied_thresh"], thresholds["free_thresh"]
+    image_path = yaml_path.parent / meta["image"]
+    # read through imdecode: cv2.imread prints a warning of its own for a missing file
+    try:
+        image_path = image_path.resolve()
+        data = np.fromfile(image_path, dtype=np.uint8) if image_path.is_file() else np.zeros(0, np.uint8)
+    except (OSError, ValueError):  # ValueError: a NUL in the name
+        data = np.zeros(0, np.uint8)
+    img = decode_image(data)[0] if data.size else None
     if img is None or img.size == 0:
         raise BadInput(f"cannot read the map image {image_path}", source=yaml_path, field="image")
     p = img.astype(np.float64) / 255.0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +64,8 @@ def load_object_model(path: str | Path) -> ObjectModel:
     try:
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error,
+            NotImplementedError, RuntimeError) as exc:  # the last two: an unsupported or encrypted zip member
         raise BadInput(f"not a readable object model ({exc.__class__.__name__})", source=p) from None
     if "meta" not in arrays:
         raise BadInput("not an object model: no meta header", source=p, field="meta")
@@ -79,6 +81,12 @@ def load_object_model(path: str | Path) -> ObjectModel:
     for key in _ARRAYS:
         if key not in arrays:
             raise BadInput("missing array", source=p, field=key)
+    for key in _ARRAYS:
+        arr = arrays[key]
+        if arr.dtype.kind not in "biuf" or not np.isfinite(arr).all():
+            raise BadInput(f"must hold finite numbers (got {arr.dtype} values)", source=p, field=key)
+    if np.any(arrays["support"] < 0) or np.any(arrays["support"] != np.round(arrays["support"])):
+        raise BadInput("must hold counts (non-negative integers)", source=p, field="support")
     for key in ("method", "options", "binary", "size"):
         if key not in meta:
             raise BadInput("missing from the header", source=p, field=f"meta.{key}")

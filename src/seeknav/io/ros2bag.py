@@ -819,8 +819,13 @@ class Ros2BagReader:
                 name: BagTopic(name, info.msgtype or "", int(info.msgcount))
                 for name, info in sorted(reader.topics.items())
             }
+        except Exception as err:  # a metadata.yaml whose fields have the wrong types
+            raise BadInput(f"not a readable ROS 2 bag: {_describe(err)}", source=self.path) from err
         finally:
-            reader.close()
+            try:
+                reader.close()
+            except Exception:  # noqa: BLE001 - closing a broken reader must not hide the error
+                pass
 
     def topics(self) -> dict[str, BagTopic]:
         """Every topic of the bag (known to seeknav or not), by name."""
@@ -911,8 +916,8 @@ class Ros2BagReader:
         """An open ``rosbags`` ``AnyReader`` on the bag; every failure becomes :class:`BadInput`."""
         from rosbags.highlevel import AnyReader
 
-        reader = AnyReader([self.path], default_typestore=_typestore())
         try:
+            reader = AnyReader([self.path], default_typestore=_typestore())
             reader.open()
         except Exception as err:
             raise BadInput(f"not a readable ROS 2 bag: {_describe(err)}", source=self.path) from err
