@@ -114,3 +114,14 @@ def test_ros2_bag_scans_with_odometry_and_mount(tmp_path):
 def test_wheel_parameters_are_validated():
     with pytest.raises(BadInput):
         WheelParameters(wheel_radius=0.0)
+
+
+def test_wheel_counts_invert_the_increment():
+    from seeknav.geometry import Pose2
+    from seeknav.io.mines import MINES_ROBOT
+
+    for step in (Pose2(0.3, 0.0, 0.0), Pose2(0.2, 0.01, 0.1), Pose2(0.0, 0.0, -0.5), Pose2(-0.1, 0.0, 0.05)):
+        dl, dr = MINES_ROBOT.counts_for(step)
+        back = MINES_ROBOT.increment(dl, dr)
+        assert abs(back.theta - step.theta) < 1e-12
+        assert abs(back.x - step.x) < 1e-3 and abs(back.y - step.y) < 0.011

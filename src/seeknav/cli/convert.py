@@ -227,24 +227,12 @@ def _is_sick_flaser(scan: Any) -> bool:
         scan.angle_increment, spec.angle_increment, abs_tol=1e-6)
 
 
-def format_robotlaser1(scan: Any, laser_pose: Any, robot_pose: Any, *, v: float = 0.0, w: float = 0.0,
-                       host: str = "seeknav") -> str:
-    """One CARMEN ``ROBOTLASER1`` line (no newline): any scanner geometry, no remissions."""
-    n = len(scan)
-    ranges = " ".join("inf" if math.isinf(r) else f"{r:.3f}" for r in scan.ranges)
-    fov = (n - 1) * scan.angle_increment
-    lp, rp = laser_pose, robot_pose
-    return (f"ROBOTLASER1 0 {scan.angle_min!r} {fov!r} {scan.angle_increment!r} {scan.range_max!r} 0.01 0 "
-            f"{n} {ranges} 0 {lp.x:.6f} {lp.y:.6f} {lp.theta:.6f} {rp.x:.6f} {rp.y:.6f} {rp.theta:.6f} "
-            f"{v:.6f} {w:.6f} 0 0 0 {scan.stamp:.6f} {host} {scan.stamp:.6f}")
-
-
 def _write_carmen(records: Iterator[Any], dst: Path, *, storage: str) -> None:
     from dataclasses import replace
 
     from seeknav.errors import BadInput
     from seeknav.geometry import Pose2
-    from seeknav.io.carmen import format_flaser, format_odom
+    from seeknav.io.carmen import format_flaser, format_odom, format_robotlaser1
 
     with _text_output(dst) as fh:
         fh.write("# written by seeknav convert\n")
@@ -275,22 +263,6 @@ def _write_carmen(records: Iterator[Any], dst: Path, *, storage: str) -> None:
                 fh.write(format_robotlaser1(scan, laser_pose, odom_pose, v=v, w=w) + "\n")
 
 
-def _ticks_for(step: Any, robot: Any) -> tuple[float, float]:
-    """Left and right encoder increments (counts, not rounded) that drive ``step`` on an arc.
-
-    The inverse of :meth:`seeknav.io.mines.WheelParameters.increment`: the arc's turn is the
-    step's, its length the chord over ``sinc`` of half the turn (a sideways component, which a
-    differential drive cannot make, is dropped).
-    """
-    half = 0.5 * step.theta
-    chord = math.copysign(math.hypot(step.x, step.y), step.x if step.x != 0 else 1.0)
-    ds = chord if abs(half) < 1e-9 else chord * half / math.sin(half)
-    per_count = robot.wheel_radius * robot.rad_per_tick
-    dl = ds - robot.half_axle * step.theta
-    dr = ds + robot.half_axle * step.theta
-    return dl / per_count, dr / per_count
-
-
 def _write_mines(records: Iterator[Any], dst: Path, *, storage: str) -> None:
     from seeknav.errors import BadInput
     from seeknav.geometry import Pose2
@@ -315,7 +287,7 @@ def _write_mines(records: Iterator[Any], dst: Path, *, storage: str) -> None:
             if written is None:
                 written = target
             else:
-                dl, dr = _ticks_for(written.between(target), robot)
+                dl, dr = robot.counts_for(written.between(target))
                 dl, dr = round(dl), round(dr)
                 left, right = left + dl, right + dr
                 written = written @ robot.increment(dl, dr)

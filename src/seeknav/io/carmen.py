@@ -58,7 +58,7 @@ from seeknav.io.laserlog import (
 from seeknav.robot import Odometry
 from seeknav.sensors.laser import LaserScan, sick_lms_for_beams
 
-__all__ = ["CarmenLog", "read_carmen", "format_flaser", "format_odom"]
+__all__ = ["CarmenLog", "read_carmen", "format_flaser", "format_odom", "format_robotlaser1"]
 
 _SICK_DEFAULT_MAX = 80.0
 
@@ -307,3 +307,15 @@ def format_odom(odometry: Odometry, *, host: str = "seeknav") -> str:
     p = odometry.odom_T_base
     return (f"ODOM {p.x:.6f} {p.y:.6f} {p.theta:.6f} {odometry.v:.6f} {odometry.w:.6f} 0 "
             f"{odometry.stamp:.6f} {host} {odometry.stamp:.6f}")
+
+
+def format_robotlaser1(scan: LaserScan, laser_pose: Pose2, robot_pose: Pose2, *, v: float = 0.0, w: float = 0.0,
+                       host: str = "seeknav") -> str:
+    """One CARMEN ``ROBOTLASER1`` line (no newline): any scanner geometry, no remissions."""
+    n = len(scan)
+    ranges = " ".join("inf" if math.isinf(r) else f"{r:.3f}" for r in scan.ranges)
+    fov = (n - 1) * scan.angle_increment
+    lp, rp = laser_pose, robot_pose
+    return (f"ROBOTLASER1 0 {scan.angle_min!r} {fov!r} {scan.angle_increment!r} {scan.range_max!r} 0.01 0 "
+            f"{n} {ranges} 0 {lp.x:.6f} {lp.y:.6f} {lp.theta:.6f} {rp.x:.6f} {rp.y:.6f} {rp.theta:.6f} "
+            f"{v:.6f} {w:.6f} 0 0 0 {scan.stamp:.6f} {host} {scan.stamp:.6f}")

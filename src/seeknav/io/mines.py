@@ -76,6 +76,21 @@ class WheelParameters:
             if not (math.isfinite(v) and v > 0):
                 raise BadInput(f"must be a positive number, got {v!r}", field=f"WheelParameters.{name}")
 
+    def counts_for(self, step: Pose2) -> tuple[float, float]:
+        """Left and right encoder increments (counts, not rounded) that drive ``step`` on an arc.
+
+        The inverse of :meth:`increment`: the arc's turn is the step's, its length the chord
+        over ``sinc`` of half the turn (a sideways component, which a differential drive
+        cannot make, is dropped).
+        """
+        half = 0.5 * step.theta
+        chord = math.copysign(math.hypot(step.x, step.y), step.x if step.x != 0 else 1.0)
+        ds = chord if abs(half) < 1e-9 else chord * half / math.sin(half)
+        per_count = self.wheel_radius * self.rad_per_tick
+        dl = ds - self.half_axle * step.theta
+        dr = ds + self.half_axle * step.theta
+        return dl / per_count, dr / per_count
+
     def increment(self, d_left_ticks: float, d_right_ticks: float) -> Pose2:
         """The motion of ``base_link`` (in its own frame) for the given encoder increments.
 
