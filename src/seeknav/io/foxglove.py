@@ -57,7 +57,7 @@ from numpy.typing import ArrayLike, NDArray
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 from seeknav.io.atomic import atomic_path
-from seeknav.io.ros2bag import _stamp_to_ns
+from seeknav.io.ros2bag import stamp_to_ns
 from seeknav.robot import CameraFrame
 from seeknav.sensors.laser import LaserScan
 
@@ -145,7 +145,7 @@ def _messages() -> Any:
 
 
 def _timestamp(m: Any, stamp: float, what: str) -> tuple[Any, int]:
-    ns = _stamp_to_ns(stamp, what=what)
+    ns = stamp_to_ns(stamp, what=what)
     return m.Timestamp(sec=ns // _NS, nsec=ns % _NS), ns
 
 

@@ -78,6 +78,7 @@ __all__ = [
     "Ros2BagWriter",
     "Ros2BagReader",
     "read_ros2_bag",
+    "stamp_to_ns",
     "BagTopic",
     "BagRecord",
     "StampedTransform",
@@ -219,7 +220,7 @@ def _static_tf_qos() -> list[Any]:
     ]
 
 
-def _stamp_to_ns(stamp: float, *, what: str) -> int:
+def stamp_to_ns(stamp: float, *, what: str) -> int:
     """Seconds to integer nanoseconds, exactly for the fractional part; ``[0, 2**31)`` seconds only."""
     value = float(stamp)
     if not math.isfinite(value) or value < 0.0:
@@ -421,7 +422,7 @@ class Ros2BagWriter:
         if not isinstance(scan, LaserScan):
             raise TypeError(f"write_scan needs a LaserScan, got {type(scan).__name__}")
         T = _typestore().types
-        ns = _stamp_to_ns(scan.stamp, what="scan")
+        ns = stamp_to_ns(scan.stamp, what="scan")
         msg = T[LASER_SCAN](
             header=self._header(ns, scan.frame_id),
             angle_min=float(scan.angle_min),
@@ -453,7 +454,7 @@ class Ros2BagWriter:
         if not isinstance(odom, Odometry):
             raise TypeError(f"write_odometry needs an Odometry, got {type(odom).__name__}")
         T = _typestore().types
-        ns = _stamp_to_ns(odom.stamp, what="odometry")
+        ns = stamp_to_ns(odom.stamp, what="odometry")
         twist = T["geometry_msgs/msg/Twist"](
             linear=T["geometry_msgs/msg/Vector3"](x=float(odom.v), y=0.0, z=0.0),
             angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(odom.w)),
@@ -474,7 +475,7 @@ class Ros2BagWriter:
             raise TypeError(f"write_image needs a CameraFrame, got {type(frame).__name__}")
         image = np.ascontiguousarray(frame.image, dtype=np.uint8)
         height, width = image.shape
-        ns = _stamp_to_ns(frame.stamp, what="image")
+        ns = stamp_to_ns(frame.stamp, what="image")
         msg = _typestore().types[IMAGE](
             header=self._header(ns, frame.frame_id),
             height=height,
@@ -500,7 +501,7 @@ class Ros2BagWriter:
         cam = frame.camera
         K = cam.K
         P = np.hstack((K, np.zeros((3, 1))))
-        ns = _stamp_to_ns(frame.stamp, what="camera_info")
+        ns = stamp_to_ns(frame.stamp, what="camera_info")
         msg = T[CAMERA_INFO](
             header=self._header(ns, frame.frame_id),
             height=int(cam.height),
@@ -570,7 +571,7 @@ class Ros2BagWriter:
         """Write a ``PoseStamped``: ``pose`` (yaw quaternion, height ``z``) in ``frame_id``."""
         if not isinstance(pose, Pose2):
             raise TypeError(f"write_pose needs a Pose2, got {type(pose).__name__}")
-        ns = _stamp_to_ns(stamp, what="pose")
+        ns = stamp_to_ns(stamp, what="pose")
         msg = _typestore().types[POSE_STAMPED](header=self._header(ns, frame_id), pose=self._pose(pose, z))
         self._write(topic, POSE_STAMPED, msg, ns)
 
@@ -581,7 +582,7 @@ class Ros2BagWriter:
         if not isinstance(pose, Pose2):
             raise TypeError(f"write_tf needs a Pose2, got {type(pose).__name__}")
         T = _typestore().types
-        ns = _stamp_to_ns(stamp, what="tf")
+        ns = stamp_to_ns(stamp, what="tf")
         qx, qy, qz, qw = pose.as_quaternion()
         transform = T["geometry_msgs/msg/TransformStamped"](
             header=self._header(ns, parent),
