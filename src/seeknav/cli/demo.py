@@ -62,10 +62,9 @@ def run_landmark_mission(
 
     from seeknav.errors import BadInput
     from seeknav.io.atomic import atomic_path, write_json_atomic
-    from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, foxglove_available
+    from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, RobotRecorder, foxglove_available
     from seeknav.mission.landmark import Landmark, LandmarkMission, LandmarkMissionConfig
     from seeknav.mission.speech import make_speaker
-    from seeknav.robot import TappedRobot
     from seeknav.sim.scenario import load_scenario
     from seeknav.sim.simulator import Simulation
     from seeknav.viz.ekf import ekf_figure
@@ -98,18 +97,8 @@ def run_landmark_mission(
     ]
     speaker = make_speaker(out / "speech", aloud=aloud, echo=echo)
     fox = FoxgloveMcapWriter(out / "run.mcap") if foxglove_available() else None
-    last_frame: list[Any] = []
-
-    def on_scan(scan):
-        if fox is not None:
-            fox.write_scan("/scan", scan)
-
-    def on_image(frame):
-        last_frame[:] = [frame]
-        if fox is not None:
-            fox.write_image("/camera/image", frame, compressed=True)
-
-    robot = TappedRobot(sim.robot, on_scan=on_scan, on_image=on_image)
+    recorder = RobotRecorder(fox)
+    robot = recorder.tap(sim.robot)
     mission = LandmarkMission(robot, landmarks, extractor=create_method(method), speaker=speaker, config=config,
                               rng=rng, initial_pose=scenario.robot.start)
     started = time.perf_counter()
@@ -131,7 +120,8 @@ def run_landmark_mission(
                         fox.write_log("/speech", u.stamp, u.text)
                     spoken = len(speaker.log)
                     seen = mission.sightings.get(mission.target or "")
-                    if last_frame and seen is not None and seen.stamp == last_frame[0].stamp:
+                    frame = recorder.last_frame
+                    if frame is not None and seen is not None and seen.stamp == frame.stamp:
                         det = ImageDetection.from_detection(seen.detection, label=seen.name)
                         if det is not None:
                             fox.write_detections("/camera/detections", seen.stamp, [det])

@@ -91,11 +91,10 @@ def run_find_object(
     from seeknav.cli.nav_trial import reachable_free_space
     from seeknav.errors import BadInput
     from seeknav.io.atomic import atomic_path, write_json_atomic
-    from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, foxglove_available
+    from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, RobotRecorder, foxglove_available
     from seeknav.io.images import read_gray
     from seeknav.mission.find_object import FindObjectConfig, FindObjectMission
     from seeknav.mission.speech import make_speaker
-    from seeknav.robot import TappedRobot
     from seeknav.sim.scenario import load_scenario
     from seeknav.sim.simulator import Simulation
     from seeknav.vision.features import create_method
@@ -134,18 +133,7 @@ def run_find_object(
     sim = Simulation(scenario, seed=run_seed)
     speaker = make_speaker(out / "speech", aloud=aloud, echo=echo)
     fox = FoxgloveMcapWriter(out / "run.mcap") if (record and foxglove_available()) else None
-    frames: list[Any] = []
-
-    def on_scan(scan):
-        if fox is not None:
-            fox.write_scan("/scan", scan)
-
-    def on_image(frame):
-        frames[:] = [frame]
-        if fox is not None:
-            fox.write_image("/camera/image", frame, compressed=True)
-
-    robot = TappedRobot(sim.robot, on_scan=on_scan, on_image=on_image)
+    robot = RobotRecorder(fox).tap(sim.robot)
     mission = FindObjectMission(robot, recognizer, extractor=create_method(method), speaker=speaker, config=config,
                                 rng=rng, initial_pose=scenario.robot.start)
     dt = scenario.robot.laser.spec.scan_time

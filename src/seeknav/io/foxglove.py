@@ -62,6 +62,7 @@ from seeknav.robot import CameraFrame
 from seeknav.sensors.laser import LaserScan
 
 __all__ = [
+    "RobotRecorder",
     "FoxgloveMcapWriter",
     "ImageDetection",
     "McapTopic",
@@ -466,3 +467,31 @@ def iter_mcap_messages(path: str | os.PathLike[str], *, topics: Iterable[str] | 
         raise BadInput(f"cannot read the MCAP file: {type(err).__name__}: {err}", source=p) from err
     finally:
         stream.close()
+
+
+class RobotRecorder:
+    """Records what a robot senses into an MCAP log while a mission drives it.
+
+    :meth:`tap` wraps a robot in a :class:`~seeknav.robot.TappedRobot` whose scans go to
+    ``/scan`` and frames to ``/camera/image`` (PNG) of ``writer``; with ``writer=None`` nothing
+    is written. The newest frame is kept in :attr:`last_frame`.
+    """
+
+    def __init__(self, writer: "FoxgloveMcapWriter | None") -> None:
+        self.writer = writer
+        self.last_frame: CameraFrame | None = None
+
+    def on_scan(self, scan: LaserScan) -> None:
+        if self.writer is not None:
+            self.writer.write_scan("/scan", scan)
+
+    def on_image(self, frame: CameraFrame) -> None:
+        self.last_frame = frame
+        if self.writer is not None:
+            self.writer.write_image("/camera/image", frame, compressed=True)
+
+    def tap(self, robot: Any) -> Any:
+        """``robot`` as a :class:`~seeknav.robot.TappedRobot` feeding this recorder."""
+        from seeknav.robot import TappedRobot
+
+        return TappedRobot(robot, on_scan=self.on_scan, on_image=self.on_image)
