@@ -4,12 +4,15 @@ fields, the localizers) and the one-line exit-2 errors for bad input."""
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
 
 from seeknav.cli.main import main
-from seeknav.io.map_server import write_map
+from seeknav.io.foxglove import foxglove_available, mcap_topics
+from seeknav.io.map_server import read_map, write_map
+from seeknav.io.ros2bag import read_ros2_bag
 from seeknav.slam.grid import OccupancyGrid
 
 ROOM = """\
@@ -68,7 +71,8 @@ def run(args, capsys):
 @pytest.mark.parametrize("localization", ["odometry", "laser-odometry", "slam"])
 def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localization):
     out = tmp_path / "out"
-    code, stdout, _ = run(["--scenario", write_room(tmp_path), "--map", write_room_map(tmp_path), "--trials", 1,
+    map_yaml = write_room_map(tmp_path)
+    code, stdout, _ = run(["--scenario", write_room(tmp_path), "--map", map_yaml, "--trials", 1,
                            "--goal-timeout", 40, "--localization", localization, "--out", out, "--json"], capsys)
     assert code == 0
     report = json.loads(stdout)
@@ -91,6 +95,25 @@ def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localiz
     assert row and row[0].count(" s |") == 2
     assert (out / "nav_trial.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not (out / "map.yaml").exists()  # the given map is used, not explored
+    # the map and the trial's trajectory (the localization's pose at every tick) for ROS 2
+    assert report["outputs"]["map_bag"] == "map_bag"
+    grid_msg, path_msg = read_ros2_bag(out / "map_bag", maps=True, paths=True)
+    assert np.array_equal(grid_msg.values, read_map(map_yaml).to_occupancy())
+    ticks = len(path_msg.poses)
+    assert ticks >= 5 * sum(g["time_s"] for g in trial["goals"])  # the laser runs at 10 Hz
+    assert math.dist(path_msg.poses[-1].translation, (3.3, 2.0)) < 0.3
+    # ... and the run for Foxglove: the map, the goals, the plans, the poses as TF and the paths
+    if not foxglove_available():
+        assert "mcap" not in report["outputs"] and not (out / "run.mcap").exists()
+        return
+    assert report["outputs"]["mcap"] == "run.mcap"
+    topics = {t.name: (t.schema, t.count) for t in mcap_topics(out / "run.mcap").values()}
+    plan_schema, plans = topics.pop("/trial_1/plan")
+    assert plan_schema == "foxglove.PosesInFrame" and plans >= 2  # a plan (or more) per goal
+    assert topics == {"/map": ("foxglove.Grid", 1), "/goals": ("foxglove.PosesInFrame", 1),
+                      "/tf": ("foxglove.FrameTransform", ticks),
+                      "/trial_1/estimate": ("foxglove.PosesInFrame", 1),
+                      "/trial_1/ground_truth": ("foxglove.PosesInFrame", 1)}
 
 
 def test_a_goal_not_reached_in_time_is_off_track_with_the_reason(tmp_path, capsys):

@@ -12,7 +12,9 @@ pytest.importorskip("gtsam")
 from seeknav.cli.main import main  # noqa: E402
 from seeknav.geometry import Pose2  # noqa: E402
 from seeknav.io.carmen import format_flaser  # noqa: E402
+from seeknav.io.foxglove import foxglove_available, mcap_topics  # noqa: E402
 from seeknav.io.map_server import read_map  # noqa: E402
+from seeknav.io.ros2bag import read_ros2_bag  # noqa: E402
 from seeknav.io.tum import read_tum  # noqa: E402
 from seeknav.sensors.laser import SICK_LMS200_1DEG  # noqa: E402
 from seeknav.sim.raycast import cast_rays  # noqa: E402
@@ -54,6 +56,25 @@ def test_slam_writes_its_files(tmp_path, capsys):
     assert report["real_time_factor"] > 0
     assert report["stamps_increasing"] is True
     assert json.loads((out / "report.json").read_text())["scans"] == 12
+    # the run for Foxglove: every scan, map -> base_link at every scan (+ base_link -> laser), the result
+    if foxglove_available():
+        assert report["outputs"]["mcap"] == "run.mcap"
+        topics = {t.name: (t.schema, t.count) for t in mcap_topics(out / "run.mcap").values()}
+        assert topics == {"/scan": ("foxglove.LaserScan", 12), "/tf": ("foxglove.FrameTransform", 13),
+                          "/trajectory": ("foxglove.PosesInFrame", 1), "/map": ("foxglove.Grid", 1)}
+    else:
+        assert "mcap" not in report["outputs"] and not (out / "run.mcap").exists()
+    assert report["outputs"]["map_bag"] == "map_bag"
+    # the result as ROS 2 messages: the map of map.yaml (there thresholded; here its percentages),
+    # the trajectory of trajectory.tum
+    bag = {type(v).__name__: v for v in read_ros2_bag(out / "map_bag", maps=True, paths=True)}
+    in_bag = bag["StampedGrid"]
+    assert in_bag.values.shape == grid.shape and in_bag.grid.origin == pytest.approx(grid.origin)
+    assert np.array_equal(in_bag.grid.occupied_mask(), grid.occupied_mask())
+    assert np.array_equal(in_bag.grid.free_mask(), grid.free_mask())
+    assert len(np.unique(in_bag.values)) > 3  # occupancy percentages, not just -1 / 0 / 100
+    assert bag["StampedPath"].stamps == pytest.approx(list(stamps))
+    assert all(a.is_close(b, atol=1e-6) for a, b in zip(bag["StampedPath"].poses, poses))
 
 
 def test_a_malformed_log_exits_2_with_one_line(tmp_path, capsys):

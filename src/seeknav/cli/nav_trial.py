@@ -34,9 +34,18 @@ the file, line and field, before anything is written.
 way, if that is more than 0.9 m from the robot and from every goal) just after the robot set
 off, so the goal behind it is reached only by replanning.
 
-Writes ``DIR/nav_trial.json`` (per trial, per goal: reached, time_s, reason when off track),
-``DIR/nav_trial.md`` (the study's table), ``DIR/nav_trial.png`` (the map with the paths) and,
-after exploring, ``DIR/map.yaml`` + ``DIR/map.pgm``.
+Writes ``DIR/nav_trial.json`` (per trial, per goal: reached, time_s, reason when off track;
+``outputs`` lists the files), ``DIR/nav_trial.md`` (the study's table), ``DIR/nav_trial.png``
+(the map with the paths), after exploring ``DIR/map.yaml`` + ``DIR/map.pgm``, and:
+
+- ``DIR/run.mcap`` (with the ``foxglove`` extra), for Foxglove: ``/map`` (``foxglove.Grid``, the
+  planning map, at time 0), ``/goals`` and, after exploring, ``/exploration/ground_truth``
+  (``foxglove.PosesInFrame``); for each trial K (every trial's clock starts at 0):
+  ``/trial_K/plan`` (``foxglove.PosesInFrame``, each plan and replan when it was made), ``/tf``
+  (``foxglove.FrameTransform``, map -> ``trial_K/base_link``: the localization's pose at every
+  tick), ``/trial_K/estimate`` and ``/trial_K/ground_truth`` (the estimated and the true path);
+- ``DIR/map_bag/``, a ROS 2 bag (sqlite3): ``/map`` (``nav_msgs/OccupancyGrid``) and
+  ``/trial_K/trajectory`` (``nav_msgs/Path``, the localization's poses with their stamps).
 """
 
 from __future__ import annotations
@@ -240,8 +249,10 @@ def _make_localizer(kind: str, scenario: Any) -> Any:
 
 
 # ------------------------------------------------------------------------------- the run loop
-def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: float, on_tick: Any = None) -> str:
-    """Tick ``behaviour`` at the laser rate until it is done or the clock passes ``until``."""
+def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: float, on_tick: Any = None,
+           poses: list[Any] | None = None) -> str:
+    """Tick ``behaviour`` at the laser rate until it is done or the clock passes ``until``;
+    ``(time, map_T_base)`` of every tick's estimate is appended to ``poses`` when given."""
     robot = sim.robot
     dt = sim.scenario.robot.laser.spec.scan_time
     seen = len(navigator.stuck_events)
@@ -251,6 +262,8 @@ def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: f
         if scan is not None:
             localizer.observe(scan, od.odom_T_base)
         pose = localizer.pose(od.odom_T_base)
+        if poses is not None:
+            poses.append((sim.time, pose))
         tick = behaviour.tick(now=sim.time, map_T_base=pose, scan=scan,
                               map_T_laser=None if scan is None else pose @ robot.base_T_laser, v_now=od.v)
         if len(navigator.stuck_events) > seen:
@@ -345,6 +358,8 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
     _watch_slip(nav, loc)
     goals: list[dict[str, Any]] = []
     paths: list[np.ndarray] = []
+    plans: list[tuple[float, np.ndarray]] = []  # every plan and replan, with the time it was made
+    estimate: list[tuple[float, Any]] = []
     added: list[dict[str, Any]] = []
     for i, goal in enumerate(scenario.goals):
         t0 = sim.time
@@ -368,7 +383,12 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
                 added.append({"goal": i + 1, "center": [round(float(v), 3) for v in centre], "size": [0.5, 0.5],
                               "t": round(sim.time, 2)})
 
-        status = _drive(sim, nav, nav, loc, until=t0 + goal_timeout, on_tick=drop)
+        def on_tick(tick: Any, drop: Any = drop) -> None:
+            drop(tick)
+            if nav.path is not None and (not plans or plans[-1][1] is not nav.path.points):
+                plans.append((sim.time, nav.path.points))
+
+        status = _drive(sim, nav, nav, loc, until=t0 + goal_timeout, on_tick=on_tick, poses=estimate)
         truth = sim.truth.pose()
         err = math.dist((truth.x, truth.y), goal)
         events = nav.events[n_events:]
@@ -403,6 +423,9 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
         "localization": _localizer_report(loc, sim),
         "added_obstacles": added,
         "truth": [s.map_T_base for s in sim.truth.trajectory()],
+        "truth_stamps": [s.stamp for s in sim.truth.trajectory()],
+        "estimate": estimate,
+        "plans": plans,
         "world": sim.world,
         "paths": paths,
     }
@@ -520,6 +543,54 @@ def _figure(path: Path, grid: Any, scenario: Any, trials: list[dict[str, Any]], 
     save_figure(fig, path)
 
 
+def _path_poses(points: np.ndarray) -> list[Any]:
+    """``(N, 2)`` waypoints as poses heading along the path (the last keeps the last heading)."""
+    from seeknav.geometry import Pose2
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts) < 2:
+        return [Pose2(float(x), float(y), 0.0) for x, y in pts]
+    step = np.diff(pts, axis=0)
+    heading = np.arctan2(step[:, 1], step[:, 0])
+    heading = np.append(heading, heading[-1])
+    return [Pose2(float(x), float(y), float(h)) for (x, y), h in zip(pts, heading)]
+
+
+def _write_run_outputs(out: Path, grid: Any, scenario: Any, trials: list[dict[str, Any]],
+                       exploration: list[Any] | None) -> dict[str, str]:
+    """Write ``run.mcap`` (with the ``foxglove`` extra) and ``map_bag/`` into ``out`` (see the
+    module notes); the files written, by kind, relative to ``out``."""
+    from seeknav.geometry import Pose2
+    from seeknav.io.foxglove import FoxgloveMcapWriter, foxglove_available
+    from seeknav.io.ros2bag import Ros2BagWriter
+
+    written: dict[str, str] = {}
+    if foxglove_available():
+        with FoxgloveMcapWriter(out / "run.mcap") as fox:
+            fox.write_occupancy_grid("/map", 0.0, grid)
+            fox.write_poses("/goals", 0.0, [Pose2(float(x), float(y), 0.0) for x, y in scenario.goals])
+            if exploration:
+                fox.write_poses("/exploration/ground_truth", 0.0, exploration)
+            for k, t in enumerate(trials, start=1):
+                ns = f"/trial_{k}"
+                for stamp, points in t["plans"]:
+                    fox.write_poses(f"{ns}/plan", stamp, _path_poses(points))
+                for stamp, pose in t["estimate"]:
+                    fox.write_transform("/tf", stamp, "map", f"trial_{k}/base_link", pose)
+                end = max([s for s, _ in t["estimate"]] + t["truth_stamps"] + [0.0])
+                fox.write_poses(f"{ns}/estimate", end, [p for _, p in t["estimate"]])
+                fox.write_poses(f"{ns}/ground_truth", end, t["truth"])
+        written["mcap"] = "run.mcap"
+    with Ros2BagWriter(out / "map_bag", overwrite=True) as bag:
+        bag.write_occupancy_grid("/map", 0.0, grid)
+        for k, t in enumerate(trials, start=1):
+            stamps = [s for s, _ in t["estimate"]]
+            bag.write_path(f"/trial_{k}/trajectory", max(stamps, default=0.0), [p for _, p in t["estimate"]],
+                           stamps=stamps)
+    written["map_bag"] = "map_bag"
+    return written
+
+
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -549,6 +620,7 @@ def run(args: argparse.Namespace) -> int:
 
     report: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "localization": args.localization,
                               "planner": args.planner, "trials": []}
+    exploration = None
     if given is not None:
         grid = given
         report["map"] = {"source": str(args.map)}
@@ -556,6 +628,7 @@ def run(args: argparse.Namespace) -> int:
         explored = explore(scenario, seed=seed, limit=args.explore_time, costmap_params=cm_params,
                            planner=args.planner, localization=args.localization)
         grid = explored["grid"]
+        exploration = explored["truth"]
         report["map"] = {"source": f"exploration ({args.localization} poses)", **explored["report"]}
         write_map(grid, out / "map.yaml")
     trials = []
@@ -577,10 +650,13 @@ def run(args: argparse.Namespace) -> int:
         "goals_total": n,
         "median_time_s": round(statistics.median(times), 2) if times else None,
     }
-    write_json_atomic(out / "nav_trial.json", report)
     table = markdown_table(trials, localization=args.localization)
     write_text_atomic(out / "nav_trial.md", table)
     _figure(out / "nav_trial.png", grid, scenario, trials, trials[-1]["world"])
+    written = _write_run_outputs(out, grid, scenario, trials, exploration)
+    report["outputs"] = {"report": "nav_trial.json", "table": "nav_trial.md", "picture": "nav_trial.png",
+                         **({} if given is not None else {"map": "map.yaml", "image": "map.pgm"}), **written}
+    write_json_atomic(out / "nav_trial.json", report)
     if args.json:
         print_json(report)
     else:
@@ -588,5 +664,5 @@ def run(args: argparse.Namespace) -> int:
         s = report["summary"]
         med = "n/a" if s["median_time_s"] is None else f"{s['median_time_s']:.1f} s"
         print(f"reached {s['goals_reached']}/{s['goals_total']} goals, median time {med}")
-        print(f"wrote {out}/: nav_trial.json nav_trial.md nav_trial.png" + ("" if args.map else " map.yaml map.pgm"))
+        print(f"wrote {out}/: " + " ".join(report["outputs"].values()))
     return 0

@@ -10,6 +10,12 @@ It writes into ``--out``:
 
 - ``trajectory.tum``: map_T_base of every scan used, in log order (TUM: t x y z qx qy qz qw);
 - ``map.pgm`` + ``map.yaml``: the occupancy grid as ROS map_server files; ``map.png``: its picture;
+- ``run.mcap`` (with the ``foxglove`` extra): the run for Foxglove: ``/scan`` (every scan used,
+  ``foxglove.LaserScan``), ``/tf`` (``foxglove.FrameTransform``: base_link -> laser once, then
+  map -> base_link at every scan, from the final trajectory), ``/trajectory``
+  (``foxglove.PosesInFrame``) and ``/map`` (``foxglove.Grid``), both at the last scan's time;
+- ``map_bag/``: a ROS 2 bag (sqlite3) of the result: ``/map`` (``nav_msgs/OccupancyGrid``) and
+  ``/trajectory`` (``nav_msgs/Path``, every pose with its scan's stamp);
 - ``report.json``: scans, wall_time_s, mean seconds per scan, the real-time factor (log
   duration over wall time), peak memory, the method's own counts, and what was wrong with
   the input.
@@ -76,6 +82,50 @@ def _make_slam(method: str, base_T_laser, *, seed: int, loop_closure: bool):
         raise BadInput(f"the gmapping method is not available in this installation ({exc})",
                        field="--method") from None
     return RbpfSlam(base_T_laser, rng=rng)
+
+
+def _write_run_outputs(out: Path, records: list[Any], stamps: list[float], trajectory: list[Any],
+                      grid: Any) -> dict[str, str]:
+    """Write ``run.mcap`` (when the ``foxglove`` extra is installed) and ``map_bag/`` into ``out``.
+
+    Parameters
+    ----------
+    out
+        The output folder.
+    records
+        The laser records used, in log order (their ``scan`` and ``base_T_laser``).
+    stamps
+        Their stamps, seconds.
+    trajectory
+        ``map_T_base`` at each record (the final SLAM estimate).
+    grid
+        The final occupancy grid (map frame).
+
+    Returns
+    -------
+    dict
+        The files written, by kind (``mcap``, ``map_bag``), relative to ``out``.
+    """
+    from seeknav.io.foxglove import FoxgloveMcapWriter, foxglove_available
+    from seeknav.io.ros2bag import Ros2BagWriter
+
+    end = max(stamps)
+    written: dict[str, str] = {}
+    if foxglove_available():
+        with FoxgloveMcapWriter(out / "run.mcap") as fox:
+            first = records[0]
+            fox.write_transform("/tf", stamps[0], "base_link", first.scan.frame_id, first.base_T_laser)
+            for rec, stamp, pose in zip(records, stamps, trajectory):
+                fox.write_transform("/tf", stamp, "map", "base_link", pose)
+                fox.write_scan("/scan", rec.scan)
+            fox.write_poses("/trajectory", end, trajectory)
+            fox.write_occupancy_grid("/map", end, grid)
+        written["mcap"] = "run.mcap"
+    with Ros2BagWriter(out / "map_bag", overwrite=True) as bag:
+        bag.write_occupancy_grid("/map", end, grid)
+        bag.write_path("/trajectory", end, trajectory, stamps=stamps)
+    written["map_bag"] = "map_bag"
+    return written
 
 
 def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0, on_error: str = "raise",
@@ -168,6 +218,7 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
                        field="--method")
     write_tum(out / "trajectory.tum", stamps, trajectory)
     write_map(grid, out / "map.yaml", png=True)
+    extra_outputs = _write_run_outputs(out, used, stamps, trajectory, grid)
     duration = float(stamps_all.max() - stamps_all.min()) if len(stamps_all) > 1 else 0.0
     stamps_ok = issues["duplicated_stamps"] == 0 and issues["out_of_order_stamps"] == 0
     report: dict[str, Any] = {
@@ -188,7 +239,7 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
         "map": {"resolution": grid.resolution, "origin": list(grid.origin), "shape": list(grid.shape)},
         "final_pose": {"x": trajectory[-1].x, "y": trajectory[-1].y, "theta": trajectory[-1].theta},
         "outputs": {"trajectory": "trajectory.tum", "map": "map.yaml", "image": "map.pgm",
-                    "picture": "map.png", "report": "report.json"},
+                    "picture": "map.png", **extra_outputs, "report": "report.json"},
     }
     stats = getattr(slam, "stats", None)
     if isinstance(stats, dict):

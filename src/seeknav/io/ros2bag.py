@@ -4,25 +4,40 @@
 (and its shortcut :func:`read_ros2_bag`) reads them back, from bags written here or recorded
 with ``ros2 bag record``. The types map as follows:
 
-=================================  ==============================================================
-ROS 2 message type                 seeknav type
-=================================  ==============================================================
-``sensor_msgs/msg/LaserScan``      :class:`~seeknav.sensors.laser.LaserScan` (ranges as float32;
-                                   NaN and inf survive; intensities are not kept)
-``nav_msgs/msg/Odometry``          :class:`~seeknav.robot.Odometry` (``odom_T_base`` from the
-                                   pose and its yaw, ``v = twist.linear.x``,
-                                   ``w = twist.angular.z``)
-``sensor_msgs/msg/Image``          :class:`~seeknav.robot.CameraFrame` (written ``mono8``; read
-                                   from ``mono8``/``8UC1``, and ``rgb8``/``bgr8``/``rgba8``/``bgra8``
-                                   converted to gray)
-``sensor_msgs/msg/CameraInfo``     the :class:`~seeknav.sensors.camera.PinholeCamera` of a
-                                   ``CameraFrame`` (``K``; written as ``plumb_bob`` with zero
-                                   distortion)
-``tf2_msgs/msg/TFMessage``         :class:`StampedTransform`, one per ``TransformStamped``
-                                   (``/tf``; ``/tf_static`` is written with the transient-local
-                                   QoS that ``ros2 bag play`` needs to latch it)
-``geometry_msgs/msg/PoseStamped``  :class:`StampedPose`
-=================================  ==============================================================
+=====================================  ==============================================================
+ROS 2 message type                     seeknav type
+=====================================  ==============================================================
+``sensor_msgs/msg/LaserScan``          :class:`~seeknav.sensors.laser.LaserScan` (ranges as float32;
+                                       NaN and inf survive; intensities are not kept)
+``nav_msgs/msg/Odometry``              :class:`~seeknav.robot.Odometry` (``odom_T_base`` from the
+                                       pose and its yaw, ``v = twist.linear.x``,
+                                       ``w = twist.angular.z``)
+``sensor_msgs/msg/Image``              :class:`~seeknav.robot.CameraFrame` (written ``mono8``; read
+                                       from ``mono8``/``8UC1``, and ``rgb8``/``bgr8``/``rgba8``/``bgra8``
+                                       converted to gray)
+``sensor_msgs/msg/CameraInfo``         the :class:`~seeknav.sensors.camera.PinholeCamera` of a
+                                       ``CameraFrame`` (``K``; written as ``plumb_bob`` with zero
+                                       distortion)
+``tf2_msgs/msg/TFMessage``             :class:`StampedTransform`, one per ``TransformStamped``
+                                       (``/tf``; ``/tf_static`` is written with the transient-local
+                                       QoS that ``ros2 bag play`` needs to latch it)
+``geometry_msgs/msg/PoseStamped``      :class:`StampedPose`
+``nav_msgs/msg/OccupancyGrid``         :class:`StampedGrid`: a :class:`~seeknav.slam.grid.OccupancyGrid`
+                                       and the exact ROS values (-1 unknown, 0..100; row-major, rows
+                                       growing with y from the origin, as ROS stores them)
+``nav_msgs/msg/Path``                  :class:`StampedPath`: a list of :class:`~seeknav.geometry.Pose2`
+``vision_msgs/msg/Detection2DArray``   :class:`StampedDetections`: :class:`BoxDetection` boxes in
+                                       pixels with a class and a score
+=====================================  ==============================================================
+
+``vision_msgs`` is not in ``rosbags``' ROS 2 typestores; its Detection2D types are registered
+from their ``.msg`` definitions (vision_msgs 4.x, the layout of ROS 2 Humble, Jazzy and later:
+``bbox.center.position.x``, ``results[i].hypothesis.class_id``) with
+:func:`rosbags.typesys.get_types_from_msg`; their RIHS01 type hash equals the one that rosidl
+generates for the real package (tests/io/test_ros2bag_maps.py checks it). The definitions are
+stored in the bag, so
+``ros2 bag play`` and ``ros2 topic echo`` users with ``ros-<distro>-vision-msgs`` installed
+read them as the real messages, and any ``rosbags`` reader decodes them without seeknav.
 
 Planar poses (:class:`~seeknav.geometry.Pose2`) become 3D poses with a yaw-only quaternion
 (:meth:`~seeknav.geometry.Pose2.as_quaternion`) and ``z`` (0 unless given); reading keeps ``x``,
@@ -54,7 +69,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -71,6 +86,7 @@ from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
 
 if TYPE_CHECKING:
+    from seeknav.slam.grid import OccupancyGrid
     from rosbags.interfaces import Connection
     from rosbags.typesys.store import Typestore
 
@@ -83,12 +99,19 @@ __all__ = [
     "BagRecord",
     "StampedTransform",
     "StampedPose",
+    "StampedGrid",
+    "StampedPath",
+    "StampedDetections",
+    "BoxDetection",
     "LASER_SCAN",
     "ODOMETRY",
     "IMAGE",
     "CAMERA_INFO",
     "TF_MESSAGE",
     "POSE_STAMPED",
+    "OCCUPANCY_GRID",
+    "PATH",
+    "DETECTION_2D_ARRAY",
 ]
 
 LASER_SCAN = "sensor_msgs/msg/LaserScan"
@@ -97,6 +120,9 @@ IMAGE = "sensor_msgs/msg/Image"
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
+PATH = "nav_msgs/msg/Path"
+DETECTION_2D_ARRAY = "vision_msgs/msg/Detection2DArray"
 
 Storage = Literal["sqlite3", "mcap"]
 
@@ -163,6 +189,124 @@ class StampedPose:
     z: float = 0.0
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class StampedGrid:
+    """One ``nav_msgs/OccupancyGrid`` as read from a bag.
+
+    Parameters
+    ----------
+    stamp
+        Time, seconds.
+    frame_id
+        The frame the grid lies in (``map``).
+    grid
+        The map as seeknav's log-odds grid (``resolution`` in metres, ``origin`` the map
+        position of the outer corner of cell ``(0, 0)``), made by
+        :meth:`~seeknav.slam.grid.OccupancyGrid.from_occupancy`. A grid clamps its log-odds
+        and holds "unknown" as log-odds 0, so ROS values at the extremes (0, 100) come back from
+        ``grid.to_occupancy()`` as about 2 and 98, and 50 as unknown; grids that seeknav wrote
+        come back equal.
+    values
+        ``(rows, cols)`` int8: the ROS values exactly as stored (-1 unknown, 0..100), row 0 at
+        the origin, rows growing with y.
+    """
+
+    stamp: float
+    frame_id: str
+    grid: OccupancyGrid
+    values: NDArray[np.int8]
+
+
+@dataclass(frozen=True, slots=True)
+class StampedPath:
+    """One ``nav_msgs/Path`` as planar poses.
+
+    Parameters
+    ----------
+    stamp
+        Time of the path (its header), seconds.
+    frame_id
+        The frame of the path (``map``).
+    poses
+        The path's poses in order (x, y in metres, yaw in radians; heights dropped).
+    stamps
+        The stamp of each pose, seconds.
+    """
+
+    stamp: float
+    frame_id: str
+    poses: list[Pose2]
+    stamps: list[float]
+
+
+@dataclass(frozen=True, slots=True)
+class BoxDetection:
+    """One ``vision_msgs/Detection2D``: a box in image pixels, its class and score.
+
+    Pixel coordinates ``(u, v)`` have pixel centres at integers, as in
+    :class:`~seeknav.sensors.camera.PinholeCamera` and OpenCV (and ROS ``image_geometry``).
+
+    Parameters
+    ----------
+    center
+        ``(u, v)`` of the box centre, pixels.
+    size
+        ``(width, height)`` of the box, pixels (``size_x``, ``size_y``).
+    theta
+        Rotation of the box about its centre, radians (0: axis-aligned).
+    class_id
+        The object's name (the hypothesis' ``class_id``).
+    score
+        The detector's score (the hypothesis' ``score``; for seeknav's feature recognizers,
+        the number of two-way matches).
+    id
+        The detection's id (``Detection2D.id``; empty when there is none).
+    """
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    theta: float = 0.0
+    class_id: str = ""
+    score: float = 0.0
+    id: str = ""
+
+    @classmethod
+    def from_outline(cls, outline: Any, *, class_id: str = "", score: float = 0.0, id: str = "") -> "BoxDetection":
+        """The axis-aligned box around an ``(N, 2)`` pixel outline (e.g. a recognizer's four corners).
+
+        Raises
+        ------
+        BadInput
+            The outline is empty or not finite.
+        """
+        pts = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
+        if pts.size == 0 or not np.all(np.isfinite(pts)):
+            raise BadInput("a detection outline must be finite (N, 2) pixel coordinates", field="outline")
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        centre, size = (lo + hi) / 2.0, hi - lo
+        return cls((float(centre[0]), float(centre[1])), (float(size[0]), float(size[1])), 0.0, str(class_id),
+                   float(score), str(id))
+
+
+@dataclass(frozen=True, slots=True)
+class StampedDetections:
+    """One ``vision_msgs/Detection2DArray``: the detections in one camera frame.
+
+    Parameters
+    ----------
+    stamp
+        Time of the frame the detections were made in, seconds.
+    frame_id
+        The camera's frame.
+    detections
+        The boxes (the first hypothesis of each ``Detection2D``).
+    """
+
+    stamp: float
+    frame_id: str
+    detections: list[BoxDetection]
+
+
 class BagTopic(NamedTuple):
     """A topic of a bag: its name, its ROS 2 message type and how many messages it holds."""
 
@@ -176,16 +320,46 @@ class BagRecord(NamedTuple):
 
     topic: str
     timestamp_ns: int
-    value: LaserScan | Odometry | CameraFrame | StampedTransform | StampedPose
+    value: (LaserScan | Odometry | CameraFrame | StampedTransform | StampedPose | StampedGrid | StampedPath
+            | StampedDetections)
 
 
 # --------------------------------------------------------------------------- shared helpers
+# vision_msgs 4.x (ROS 2 Humble and later), field for field as in ros-perception/vision_msgs'
+# msg/*.msg (comments dropped); a field out of order would serialize into nonsense for ROS users.
+_VISION_MSGS = {
+    "vision_msgs/msg/Point2D": "float64 x\nfloat64 y\n",
+    "vision_msgs/msg/Pose2D": "vision_msgs/Point2D position\nfloat64 theta\n",
+    "vision_msgs/msg/BoundingBox2D": "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
+    "vision_msgs/msg/ObjectHypothesis": "string class_id\nfloat64 score\n",
+    "vision_msgs/msg/ObjectHypothesisWithPose": (
+        "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n"
+    ),
+    "vision_msgs/msg/Detection2D": (
+        "std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\n"
+        "vision_msgs/BoundingBox2D bbox\nstring id\n"
+    ),
+    "vision_msgs/msg/Detection2DArray": "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
+}
+
+
 @lru_cache(maxsize=1)
 def _typestore() -> "Typestore":
-    """The ROS 2 Jazzy (current LTS) typestore; its six message types are the same in every ROS 2 distro."""
-    from rosbags.typesys import Stores, get_typestore
+    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types.
 
-    return get_typestore(Stores.ROS2_JAZZY)
+    The message types used here are the same in every ROS 2 distro from Humble on. The
+    vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them.
+    """
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    missing: dict[str, Any] = {}
+    for name, text in _VISION_MSGS.items():
+        if name not in store.types:
+            missing.update(get_types_from_msg(text, name))
+    if missing:
+        store.register(missing)
+    return store
 
 
 @lru_cache(maxsize=1)
@@ -575,6 +749,170 @@ class Ros2BagWriter:
         msg = _typestore().types[POSE_STAMPED](header=self._header(ns, frame_id), pose=self._pose(pose, z))
         self._write(topic, POSE_STAMPED, msg, ns)
 
+    def write_occupancy_grid(self, topic: str, stamp: float, grid: Any, *, frame_id: str = "map") -> None:
+        """Write a ``nav_msgs/msg/OccupancyGrid``.
+
+        Parameters
+        ----------
+        topic
+            Absolute topic name, e.g. ``/map``.
+        stamp
+            Time, seconds (the header stamp and ``info.map_load_time``).
+        grid
+            A grid with ``to_occupancy()`` (``(rows, cols)`` ROS values: -1 unknown, 0..100,
+            row 0 at the origin, rows growing with y), ``resolution`` (metres) and ``origin``
+            (``(x, y)`` of the outer corner of cell ``(0, 0)``, metres), such as
+            :class:`seeknav.slam.grid.OccupancyGrid`.
+        frame_id
+            The map frame.
+
+        Notes
+        -----
+        ``info.width`` is the number of columns, ``info.height`` of rows; ``data`` is the
+        values row by row from the origin (ROS order, no flip); ``info.origin`` is the origin
+        at ``z = 0`` with no rotation. ROS stores the resolution as float32.
+
+        Raises
+        ------
+        BadInput
+            The values are not a non-empty 2-D array in -1..100, or the resolution or origin
+            is not finite and positive.
+        """
+        if not all(hasattr(grid, name) for name in ("to_occupancy", "resolution", "origin")):
+            raise TypeError(f"write_occupancy_grid needs an occupancy grid, got {type(grid).__name__}")
+        values = np.asarray(grid.to_occupancy())
+        if values.ndim != 2 or values.size == 0:
+            raise BadInput(f"an occupancy grid is a non-empty (rows, cols) array, got shape {values.shape}",
+                           source=self.path, field=f"{topic}.data")
+        if values.min() < -1 or values.max() > 100:
+            raise BadInput("occupancy values must be -1 (unknown) or 0..100", source=self.path, field=f"{topic}.data")
+        resolution = float(grid.resolution)
+        x0, y0 = (float(v) for v in tuple(grid.origin)[:2])
+        if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(x0) and math.isfinite(y0)):
+            raise BadInput(f"the resolution ({resolution}) must be > 0 and the origin ({x0}, {y0}) finite",
+                           source=self.path, field=f"{topic}.info")
+        rows, cols = values.shape
+        T = _typestore().types
+        ns = stamp_to_ns(stamp, what="occupancy_grid")
+        header = self._header(ns, frame_id)
+        info = T["nav_msgs/msg/MapMetaData"](
+            map_load_time=header.stamp,
+            resolution=resolution,
+            width=cols,
+            height=rows,
+            origin=self._pose(Pose2(x0, y0, 0.0), 0.0),
+        )
+        msg = T[OCCUPANCY_GRID](header=header, info=info, data=values.astype(np.int8).reshape(-1))
+        self._write(topic, OCCUPANCY_GRID, msg, ns)
+
+    def write_path(
+        self,
+        topic: str,
+        stamp: float,
+        poses: Iterable[Pose2],
+        *,
+        frame_id: str = "map",
+        stamps: Iterable[float] | None = None,
+        z: float = 0.0,
+    ) -> None:
+        """Write a ``nav_msgs/msg/Path``: ``poses`` in ``frame_id``, each a ``PoseStamped``.
+
+        Parameters
+        ----------
+        topic
+            Absolute topic name, e.g. ``/trajectory`` or ``/plan``.
+        stamp
+            Time of the path, seconds.
+        poses
+            The poses in order (yaw quaternions at height ``z``).
+        frame_id
+            The frame of the path and of every pose.
+        stamps
+            The stamp of each pose, seconds (a trajectory's times); default: ``stamp`` for all.
+
+        Raises
+        ------
+        BadInput
+            ``stamps`` and ``poses`` differ in length, or a stamp is negative or not finite.
+        """
+        poses = list(poses)
+        for pose in poses:
+            if not isinstance(pose, Pose2):
+                raise TypeError(f"write_path needs Pose2 poses, got {type(pose).__name__}")
+        ns = stamp_to_ns(stamp, what="path")
+        pose_ns = [ns] * len(poses) if stamps is None else [stamp_to_ns(t, what="path.poses") for t in stamps]
+        if len(pose_ns) != len(poses):
+            raise BadInput(f"{len(pose_ns)} stamps for {len(poses)} poses", source=self.path, field=f"{topic}.poses")
+        T = _typestore().types
+        items = [
+            T[POSE_STAMPED](header=self._header(t, frame_id), pose=self._pose(pose, z))
+            for pose, t in zip(poses, pose_ns)
+        ]
+        self._write(topic, PATH, T[PATH](header=self._header(ns, frame_id), poses=items), ns)
+
+    def write_detections(
+        self,
+        topic: str,
+        stamp: float,
+        detections: Iterable[Any],
+        *,
+        frame_id: str = "camera",
+    ) -> None:
+        """Write a ``vision_msgs/msg/Detection2DArray`` (see the module notes on vision_msgs).
+
+        Parameters
+        ----------
+        topic
+            Absolute topic name, e.g. ``/camera/detections``.
+        stamp
+            Time of the camera frame the detections were made in, seconds.
+        detections
+            :class:`BoxDetection` values, or anything with an ``outline`` (``(N, 2)`` pixels,
+            e.g. :class:`seeknav.vision.recognition.Detection` or
+            :class:`seeknav.io.foxglove.ImageDetection`), made into the axis-aligned box around
+            it with its ``label`` (or ``name``) as the class and its ``score``; those whose
+            outline is ``None`` are skipped.
+        frame_id
+            The camera's frame.
+
+        Notes
+        -----
+        Each ``Detection2D`` has the array's header, one hypothesis (``class_id``, ``score``)
+        whose 3D pose is unknown (identity, zero covariance), the box, and ``id``.
+        """
+        boxes = []
+        for det in detections:
+            if not isinstance(det, BoxDetection):
+                outline = getattr(det, "outline", None)
+                if outline is None:
+                    continue
+                label = getattr(det, "label", None) or getattr(det, "name", None) or ""
+                det = BoxDetection.from_outline(outline, class_id=str(label), score=float(getattr(det, "score", 0.0)))
+            boxes.append(det)
+        T = _typestore().types
+        ns = stamp_to_ns(stamp, what="detections")
+        header = self._header(ns, frame_id)
+        unknown_pose = T["geometry_msgs/msg/PoseWithCovariance"](
+            pose=self._pose(Pose2(), 0.0), covariance=np.zeros(36)
+        )
+        items = []
+        for box in boxes:
+            bbox = T["vision_msgs/msg/BoundingBox2D"](
+                center=T["vision_msgs/msg/Pose2D"](
+                    position=T["vision_msgs/msg/Point2D"](x=float(box.center[0]), y=float(box.center[1])),
+                    theta=float(box.theta),
+                ),
+                size_x=float(box.size[0]),
+                size_y=float(box.size[1]),
+            )
+            hypothesis = T["vision_msgs/msg/ObjectHypothesisWithPose"](
+                hypothesis=T["vision_msgs/msg/ObjectHypothesis"](class_id=box.class_id, score=float(box.score)),
+                pose=unknown_pose,
+            )
+            items.append(T["vision_msgs/msg/Detection2D"](header=header, results=[hypothesis], bbox=bbox, id=box.id))
+        msg = T[DETECTION_2D_ARRAY](header=header, detections=items)
+        self._write(topic, DETECTION_2D_ARRAY, msg, ns)
+
     # ----------------------------------------------------------------- internals
     def _write_tf(
         self, stamp: float, parent: str, child: str, pose: Pose2, *, z: float, topic: str, qos: Any
@@ -750,7 +1088,68 @@ def _stamped_pose_from_msg(msg: Any) -> StampedPose:
     )
 
 
-_CONVERTERS = {LASER_SCAN: _scan_from_msg, ODOMETRY: _odometry_from_msg, POSE_STAMPED: _stamped_pose_from_msg}
+def _float32_decimal(value: float) -> float:
+    """A float32 field as the shortest decimal that rounds to it (0.05 stored as float32 reads 0.05)."""
+    return float(str(np.float32(value)))
+
+
+def _grid_from_msg(msg: Any) -> StampedGrid:
+    info = msg.info
+    rows, cols = int(info.height), int(info.width)
+    data = np.asarray(msg.data, dtype=np.int8).reshape(-1)
+    if rows < 1 or cols < 1 or data.size != rows * cols:
+        raise ValueError(f"{data.size} cells of data for a {cols}x{rows} (width x height) grid")
+    resolution = _float32_decimal(info.resolution)
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise ValueError(f"the resolution must be > 0, got {resolution}")
+    origin = _pose_from_msg(info.origin)
+    if abs(origin.theta) > 1e-6:
+        raise ValueError(f"a rotated map origin (yaw {origin.theta:.6g} rad) is not supported")
+    from seeknav.slam.grid import OccupancyGrid  # numba and scipy: only when a map is read
+
+    values = data.reshape(rows, cols).copy()
+    grid = OccupancyGrid.from_occupancy(values, resolution=resolution, origin=(origin.x, origin.y))
+    return StampedGrid(_time_from_msg(msg.header.stamp), str(msg.header.frame_id), grid, values)
+
+
+def _path_from_msg(msg: Any) -> StampedPath:
+    return StampedPath(
+        stamp=_time_from_msg(msg.header.stamp),
+        frame_id=str(msg.header.frame_id),
+        poses=[_pose_from_msg(p.pose) for p in msg.poses],
+        stamps=[_time_from_msg(p.header.stamp) for p in msg.poses],
+    )
+
+
+def _box_from_msg(det: Any) -> BoxDetection:
+    hyp = det.results[0].hypothesis if len(det.results) else None
+    centre = det.bbox.center
+    return BoxDetection(
+        center=(float(centre.position.x), float(centre.position.y)),
+        size=(float(det.bbox.size_x), float(det.bbox.size_y)),
+        theta=float(centre.theta),
+        class_id="" if hyp is None else str(hyp.class_id),
+        score=0.0 if hyp is None else float(hyp.score),
+        id=str(det.id),
+    )
+
+
+def _detections_from_msg(msg: Any) -> StampedDetections:
+    return StampedDetections(
+        stamp=_time_from_msg(msg.header.stamp),
+        frame_id=str(msg.header.frame_id),
+        detections=[_box_from_msg(d) for d in msg.detections],
+    )
+
+
+_CONVERTERS = {
+    LASER_SCAN: _scan_from_msg,
+    ODOMETRY: _odometry_from_msg,
+    POSE_STAMPED: _stamped_pose_from_msg,
+    OCCUPANCY_GRID: _grid_from_msg,
+    PATH: _path_from_msg,
+    DETECTION_2D_ARRAY: _detections_from_msg,
+}
 
 
 class _ImageDecoder:
@@ -841,6 +1240,9 @@ class Ros2BagReader:
         camera_info_topic: str | None = None,
         tf: bool = False,
         poses: bool = False,
+        maps: bool = False,
+        paths: bool = False,
+        detections: bool = False,
     ) -> Iterator[BagRecord]:
         """Decode the bag's messages into seeknav objects, in bag-timestamp order.
 
@@ -861,6 +1263,13 @@ class Ros2BagReader:
             ``TFMessage`` topic (``static`` is true on ``/tf_static``).
         poses
             Also yield a :class:`StampedPose` for every ``PoseStamped`` topic.
+        maps
+            Also yield a :class:`StampedGrid` for every ``OccupancyGrid`` topic.
+        paths
+            Also yield a :class:`StampedPath` for every ``Path`` topic.
+        detections
+            Also yield a :class:`StampedDetections` for every ``vision_msgs`` ``Detection2DArray``
+            topic.
 
         Yields
         ------
@@ -885,7 +1294,8 @@ class Ros2BagReader:
             else:
                 self._require_topic(name, msgtype, kind)
                 wanted[name] = msgtype
-        for extra, msgtype in ((tf, TF_MESSAGE), (poses, POSE_STAMPED)):
+        for extra, msgtype in ((tf, TF_MESSAGE), (poses, POSE_STAMPED), (maps, OCCUPANCY_GRID), (paths, PATH),
+                               (detections, DETECTION_2D_ARRAY)):
             if extra:
                 wanted.update({t.name: msgtype for t in self._topics.values() if t.msgtype == msgtype})
 
@@ -1012,7 +1422,12 @@ def read_ros2_bag(
     camera_info_topic: str | None = None,
     tf: bool = False,
     poses: bool = False,
-) -> Iterator[LaserScan | Odometry | CameraFrame | StampedTransform | StampedPose]:
+    maps: bool = False,
+    paths: bool = False,
+    detections: bool = False,
+) -> Iterator[
+    LaserScan | Odometry | CameraFrame | StampedTransform | StampedPose | StampedGrid | StampedPath | StampedDetections
+]:
     """The seeknav objects of a ROS 2 bag, in time order; see :meth:`Ros2BagReader.messages`.
 
     The bag is checked (and the topics named) at the call; messages are decoded lazily.
@@ -1030,5 +1445,8 @@ def read_ros2_bag(
         camera_info_topic=camera_info_topic,
         tf=tf,
         poses=poses,
+        maps=maps,
+        paths=paths,
+        detections=detections,
     )
     return (record.value for record in records)
