@@ -204,3 +204,29 @@ def test_command_lines_accept_cr_lf_and_crlf_and_tags():
     cmd = scip.Command.parse(lines[2])
     assert (cmd.name, cmd.params, cmd.tag) == ("MD", "0044072501000", "abc")
     assert cmd.echo == lines[2]
+
+
+# Lines a real URG-04LX (firmware 3.2.00) answers to VV and II, with the device's own check
+# characters, as quoted in public emulator sources that reproduce the device (their comments
+# show a space after some colons and commas that the device does not send; without it every
+# check character agrees).
+REAL_DEVICE_LINES = [
+    ("VEND:Hokuyo Automatic Co.,Ltd.", "["),
+    ("PROD:SOKUIKI Sensor URG-04LX", "["),
+    ("FIRM:3.2.00(28/Aug./2007)", "f"),
+    ("PROT:SCIP 2.0", "N"),
+    ("SERI:H0508486", "T"),
+    ("MODL:URG-04LX(Hokuyo Automatic Co.,Ltd.)", "N"),
+    ("LASR:OFF", "7"),
+    ("SCSP:Initial(600[rpm])<-Default setting by user", "A"),
+    ("MESM:Measuring by Sensitive Mode", "A"),
+    ("SBPS:19200[bps]<-Default setting by user", "A"),
+    ("STAT:Sensor works well.", "8"),
+]
+
+
+@pytest.mark.parametrize("text, check", REAL_DEVICE_LINES)
+def test_check_characters_of_a_real_device(text, check):
+    from seeknav.drivers.scip import checksum
+
+    assert checksum(text.encode("ascii")) == ord(check)
