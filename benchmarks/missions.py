@@ -5,12 +5,15 @@
   must find them by sight, not by place).
 - ``blind``: no landmark visible from the room; success is ending with the give-up line
   ("No object found, experiment ends, thanks.") after the full turn.
+- ``faulty``: the shipped scene with injected faults (issue 11's target): 10 % of the laser
+  scans lost and one camera frame in ten black (``faults: {laser: {drop_prob: 0.1},
+  camera: {black_prob: 0.1}}``).
 
 Writes ``benchmarks/results/missions.json`` and prints a Markdown table.
 
 Usage::
 
-    .venv/bin/python benchmarks/missions.py [--seeds 20]
+    .venv/bin/python benchmarks/missions.py [--seeds 20] [--variants faulty ...]
 """
 
 from __future__ import annotations
@@ -31,6 +34,9 @@ from seeknav.mission.landmark import LINES  # noqa: E402
 from seeknav.sim.scenario import scenario_path  # noqa: E402
 
 RESULTS = RESULTS_DIR / "missions.json"
+FAULTY = {"laser": {"drop_prob": 0.1}, "camera": {"black_prob": 0.1}}
+"""The faults of the ``faulty`` variant."""
+VARIANTS = ("nao-three-landmarks", "moved", "blind", "faulty")
 
 
 def variants(folder: Path) -> dict[str, Path]:
@@ -56,17 +62,32 @@ def variants(folder: Path) -> dict[str, Path]:
         path = folder / f"{data['name']}.yaml"
         path.write_text(yaml.safe_dump(data, sort_keys=False))
         out[data["name"]] = path
+    out["faulty"] = scene_with_faults(folder, "faulty", FAULTY)
     return out
+
+
+def scene_with_faults(folder: Path, name: str, faults: dict) -> Path:
+    """The shipped scene plus a ``faults`` section, written as ``folder/name.yaml``."""
+    data = yaml.safe_load(scenario_path("nao-three-landmarks").read_text())
+    data["name"] = name
+    data["faults"] = faults
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS),
+                        help="which scenes to run (default: all)")
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name, path in variants(Path(tmp)).items():
+            if name not in args.variants:
+                continue
             ok, walls, sims, failures = 0, [], [], []
             for seed in range(args.seeds):
                 report = run_landmark_mission(path, Path(tmp) / f"{name}-{seed}", seed=seed, show_progress=False)

@@ -6,40 +6,14 @@ import numpy as np
 import pytest
 
 import seeknav.mission.landmark as landmark_module
-from seeknav.mission.landmark import LINES, Landmark, LandmarkMission, LandmarkMissionConfig
-from seeknav.mission.speech import TextSpeaker
+from seeknav.mission.landmark import LINES, LandmarkMissionConfig
 from seeknav.robot import TappedRobot
 from seeknav.sim import Simulation, load_scenario, parse_scenario
-from seeknav.vision.features import create_method
-from seeknav.vision.recognition import FeatureRecognizer, train_object_model
-
-
-def trained(scenario, rng):
-    return [
-        Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method="harris-sift", rng=rng)))
-        for p in scenario.world.posters
-        if p.role in ("forward", "back")
-    ]
-
-
-def run(scenario, seed, *, max_time=300.0, config=None):
-    sim = Simulation(scenario, seed=seed)
-    rng = np.random.default_rng(seed)
-    seen = {"scans": 0, "frames": 0}
-    robot = TappedRobot(sim.robot, on_scan=lambda s: seen.__setitem__("scans", seen["scans"] + 1),
-                        on_image=lambda f: seen.__setitem__("frames", seen["frames"] + 1))
-    speaker = TextSpeaker()
-    mission = LandmarkMission(robot, trained(scenario, rng), extractor=create_method("harris-sift"), speaker=speaker,
-                              config=config or LandmarkMissionConfig(walk_drift_deg_per_m=3.0), rng=rng,
-                              initial_pose=scenario.robot.start)
-    while mission.tick() == "running" and sim.time < max_time:
-        robot.step(0.1)
-    return mission, speaker, sim, seen
 
 
 @pytest.fixture(scope="module")
-def default_run():
-    return run(load_scenario("nao-three-landmarks"), 7)
+def default_run(run_landmark_mission):
+    return run_landmark_mission(load_scenario("nao-three-landmarks"), 7)
 
 
 def test_the_mission_follows_the_papers_flow(default_run):
@@ -76,7 +50,7 @@ def test_landmarks_are_where_the_laser_put_them(default_run):
     assert sim.truth.bumps() == 0
 
 
-def test_the_robot_gives_up_after_a_full_turn_when_no_landmark_is_visible():
+def test_the_robot_gives_up_after_a_full_turn_when_no_landmark_is_visible(run_landmark_mission):
     text = """
 name: blind
 world:
@@ -91,7 +65,7 @@ robot:
   start: {x: 2, y: 2, theta_deg: 0}
   camera: {model: nao}
 """
-    mission, speaker, sim, _ = run(parse_scenario(text), 3, max_time=60.0)
+    mission, speaker, sim, _ = run_landmark_mission(parse_scenario(text), 3, max_time=60.0)
     said = [u.text for u in speaker.log]
     assert mission.status == "failed"
     assert said[-1] == LINES["none_found"]

@@ -9,6 +9,12 @@ checking that it stays in view, until the safe distance; then it turns right and
 the next. After ``forward_landmarks`` forward landmarks it turns around and walks back to a
 back landmark. Every action is spoken.
 
+Broken sensor data is waited out, never taken for an answer: a camera frame that cannot show
+anything (black or overexposed: nearly every pixel clipped at 0 or 255) is skipped rather than
+read as "no object", and a landmark is located only with a scan taken with its frame (a lost
+scan means waiting for the next). A camera or a laser that gives nothing usable for
+``sensor_timeout`` seconds ends the mission with a clear reason.
+
 :class:`LandmarkMission` uses only the :class:`~seeknav.robot.Robot` interface, never ground
 truth; each :meth:`LandmarkMission.tick` reads the sensors, decides, commands, and returns at
 once. The caller lets time pass: ``while mission.tick() == "running": robot.step(dt)``.
@@ -37,7 +43,8 @@ from seeknav.slam.target import locate_target
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
-__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "TraceEvent", "Sighting", "LINES"]
+__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "TraceEvent", "Sighting", "LINES",
+           "frame_is_informative"]
 
 Status = Literal["running", "succeeded", "failed"]
 Role = Literal["forward", "back"]
@@ -51,8 +58,40 @@ LINES = {
     "forward_ends": "Forward ends, go back.",
     "ends": "Experiment ends, thanks.",
     "none_found": "No object found, experiment ends, thanks.",
+    "sensor_failed": "Sensor failed, experiment ends.",
 }
-"""What the robot says, as the paper's experiment has it."""
+"""What the robot says, as the paper's experiment has it (``sensor_failed`` is seeknav's)."""
+
+
+def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: float = 0.9,
+                         dark: int = 8, bright: int = 247) -> bool:
+    """Whether a grey image can show an object at all.
+
+    A black frame (a lost exposure, a covered lens) or an overexposed one (a light in the lens)
+    has nearly every pixel clipped at the ends of the range; no recognizer can find anything in
+    it, so its "nothing found" means nothing. A dim or plain view (a bare wall) is informative.
+
+    Parameters
+    ----------
+    image
+        ``(rows, cols)`` uint8 grey image.
+    max_clipped_fraction
+        The frame is uninformative when more than this fraction of its pixels is clipped.
+    dark, bright
+        Grey levels at or below ``dark`` and at or above ``bright`` count as clipped.
+
+    Returns
+    -------
+    bool
+        False for a black or overexposed frame.
+
+    Examples
+    --------
+    >>> frame_is_informative(np.full((48, 64), 3, np.uint8)), frame_is_informative(np.full((48, 64), 120, np.uint8))
+    (False, True)
+    """
+    clipped = np.count_nonzero((image <= dark) | (image >= bright))
+    return bool(clipped <= max_clipped_fraction * image.size)
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +126,11 @@ class LandmarkMissionConfig:
         The robot's radius and the gap it keeps from obstacles the laser sees while walking,
         metres; when the way to the landmark is blocked it walks around (the nearest free
         heading, in 15-degree steps).
+    scan_max_age
+        Seconds between a camera frame and the scan that may locate what it shows.
+    sensor_timeout
+        Seconds without an informative camera frame, or without a laser scan, after which the
+        mission stops (``"sensor_failed"``) instead of waiting on.
     walk_drift_deg_per_m
         The walk's systematic heading drift as a calibration measured it (degrees per metre,
         counter-clockwise positive); the motion model of EKF-SLAM expects it.
@@ -108,6 +152,8 @@ class LandmarkMissionConfig:
     closer_step: float = 0.5
     body_radius: float = 0.2
     clearance: float = 0.06
+    scan_max_age: float = 0.25
+    sensor_timeout: float = 5.0
     walk_drift_deg_per_m: float = 0.0
     controller: Mapping[str, float] = field(
         default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
@@ -122,6 +168,8 @@ class LandmarkMissionConfig:
             raise ValueError(f"min_score must be >= 1, got {self.min_score}")
         if not 1 <= self.forward_landmarks <= self.total_landmarks:
             raise ValueError("need 1 <= forward_landmarks <= total_landmarks")
+        if not (self.scan_max_age > 0 and self.sensor_timeout > 0):
+            raise ValueError("scan_max_age and sensor_timeout must be > 0")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -229,6 +277,8 @@ class LandmarkMission:
         self._last_look = -math.inf
         self._walked_since_map = math.inf
         self._frames_seen_in_state = 0
+        self._last_good_frame = self._last_scan_time = robot.now()
+        self.skipped_frames = 0
         c = self.config.controller
         self._heading = FractionalPID(kp=c["kp"], ki=c["ki"], kd=c["kd"], lam=c["lam"], mu=c["mu"],
                                       dt=0.1, memory=50, output_limit=self.config.max_turn_rate)
@@ -258,10 +308,29 @@ class LandmarkMission:
                     self._searched += abs(step.theta) if step.theta < 0 else 0.0
         self._odom = odom
         self.poses.append((self.robot.now(), self.ekf.pose, self.ekf.pose_covariance))
+        now = self.robot.now()
         scan = self.robot.latest_scan()
         if scan is not None:
             self._scan = scan
-        return scan, self.robot.latest_image()
+            self._last_scan_time = now
+        frame = self.robot.latest_image()
+        if frame is not None:
+            if frame_is_informative(frame.image):
+                self._last_good_frame = now
+            else:  # a black or overexposed frame shows nothing: wait for the next one
+                self.skipped_frames += 1
+                self._log("frame-skipped", f"mean grey {float(frame.image.mean()):.0f}")
+                frame = None
+        return scan, frame
+
+    def _sensor_failure(self) -> str | None:
+        """What has given nothing usable for ``sensor_timeout`` seconds, if anything."""
+        now, limit = self.robot.now(), self.config.sensor_timeout
+        if now - self._last_good_frame > limit:
+            return f"no informative camera frame for {now - self._last_good_frame:.1f} s"
+        if now - self._last_scan_time > limit:
+            return f"no laser scan for {now - self._last_scan_time:.1f} s"
+        return None
 
     # ------------------------------------------------------------------ helpers
     def _say(self, key: str) -> None:
@@ -295,9 +364,13 @@ class LandmarkMission:
             self._log("recognized", f"{name} score {det.score}")
         return best
 
+    def _scan_matches(self, frame: CameraFrame) -> bool:
+        """Whether the latest scan was taken with ``frame`` (lost scans leave it stale)."""
+        return self._scan is not None and abs(self._scan.stamp - frame.stamp) <= self.config.scan_max_age
+
     def _observe(self, name: str, det: Detection, frame: CameraFrame) -> bool:
         """Locate a recognized landmark with the laser and update EKF-SLAM; False without a fix."""
-        if self._scan is None or abs(self._scan.stamp - frame.stamp) > 0.25:
+        if not self._scan_matches(frame):
             return False
         try:
             located = locate_target(det.outline, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
@@ -344,6 +417,11 @@ class LandmarkMission:
         if self.status != "running":
             return self.status
         scan, frame = self._sense()
+        failure = self._sensor_failure()
+        if failure is not None:
+            self._log("sensor-failed", failure)
+            self._finish("failed", "sensor_failed")
+            return self.status
         handler = getattr(self, f"_tick_{self.state}")
         handler(scan, frame)
         return self.status
@@ -375,6 +453,9 @@ class LandmarkMission:
             return
         name, det = hit
         self._searched = 0.0
+        if not self._scan_matches(frame):
+            self._log("no-scan", "the scan of this frame was lost: look again")
+            return
         if self._announced != name:
             self._announced = name
             self._say("building_map")

@@ -8,6 +8,25 @@ with one line naming the file, the line and the field, e.g.
 ``lab.yaml:12: world.walls[3].end: expected a list of 2 numbers, got 'a'``.
 
 Distances are metres, angles in the file are degrees (keys ending in ``_deg``).
+
+An optional ``faults`` section injects the failures a robot meets (:class:`Faults`), all
+drawn from the run's one seeded generator, so a seed gives the same faulty run::
+
+    faults:
+      laser: {drop_prob: 0.1, blind_sector_deg: [30, 60], spurious_prob: 0.01}
+      camera: {black_prob: 0.1, overexposed_prob: 0.0, motion_blur_px: 0}
+      motion: {wheel_slip_prob: 0.0, slip_scale: 0.0, kidnap_at_s: null, kidnap_to: null}
+      world: {move_landmark: {name: F2, at_s: 30, to: [4.2, 1.5]}}
+
+``laser.drop_prob`` loses whole scans, ``blind_sector_deg`` is a sector of the scanner
+(laser frame, counter-clockwise from straight ahead) that reads 0 (no echo),
+``spurious_prob`` is each beam's chance of a short reflection; ``camera.black_prob`` and
+``overexposed_prob`` are each frame's chance of a black or saturated image, and
+``motion_blur_px`` the length of the horizontal streak while turning at 1 rad/s;
+``motion.wheel_slip_prob`` is the chance per 20 ms physics step that the wheels or feet slip
+(the body keeps ``slip_scale`` of the motion, odometry all of it), ``kidnap_at_s`` with
+``kidnap_to`` teleports the robot (truth only); ``world.move_landmark`` moves a poster during
+the run (``facing_deg`` optional).
 """
 
 from __future__ import annotations
@@ -36,6 +55,11 @@ __all__ = [
     "LaserConfig",
     "CameraConfig",
     "ScriptCommand",
+    "Faults",
+    "LaserFaults",
+    "CameraFaults",
+    "MotionFaults",
+    "LandmarkMove",
     "load_scenario",
     "parse_scenario",
     "scenario_names",
@@ -93,6 +117,94 @@ class ScriptCommand:
     duration: float = 0.0
 
 
+@dataclass(frozen=True, slots=True)
+class LaserFaults:
+    """Laser failures.
+
+    Parameters
+    ----------
+    drop_prob
+        Chance that a whole scan is lost (on top of ``robot.laser.drop_prob``).
+    blind_sector
+        ``(start, end)`` beam angles (radians, laser frame, counter-clockwise, ``start < end``)
+        between which nothing comes back: the beams read 0, the URG's error code (a dirty
+        window, a cable in front of the scanner); ``None`` for none.
+    spurious_prob
+        Each beam's chance of a spurious short reflection (dust, rain, a cable): a range drawn
+        uniformly between the scanner's minimum and the true range.
+    """
+
+    drop_prob: float = 0.0
+    blind_sector: tuple[float, float] | None = None
+    spurious_prob: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CameraFaults:
+    """Camera failures.
+
+    Parameters
+    ----------
+    black_prob, overexposed_prob
+        Each frame's chance of being black (a lost exposure) or saturated (a light in the lens).
+    motion_blur_px
+        Length of the horizontal motion streak, pixels, when the robot turns at 1 rad/s; it
+        scales with the true turn rate. 0 for none.
+    """
+
+    black_prob: float = 0.0
+    overexposed_prob: float = 0.0
+    motion_blur_px: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class MotionFaults:
+    """Motion failures.
+
+    Parameters
+    ----------
+    wheel_slip_prob
+        Chance per physics step (20 ms) that the wheels (or feet) slip: odometry reports the
+        whole motion, the body makes only ``slip_scale`` of it.
+    slip_scale
+        Fraction of the motion the body makes while slipping (0: it stays in place).
+    kidnap_at_s, kidnap_to
+        At ``kidnap_at_s`` seconds the robot is carried to ``kidnap_to`` (``map_T_base``):
+        the truth jumps, odometry does not. ``None`` for no kidnapping.
+    """
+
+    wheel_slip_prob: float = 0.0
+    slip_scale: float = 0.0
+    kidnap_at_s: float | None = None
+    kidnap_to: Pose2 | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class LandmarkMove:
+    """A poster moved during the run: ``name`` goes to ``to`` (m, map frame) at ``at_s``
+    seconds, facing ``facing`` (radians; ``None`` keeps its direction)."""
+
+    name: str
+    at_s: float
+    to: tuple[float, float]
+    facing: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Faults:
+    """The faults injected into a run (all off by default); see the module docstring."""
+
+    laser: LaserFaults = field(default_factory=LaserFaults)
+    camera: CameraFaults = field(default_factory=CameraFaults)
+    motion: MotionFaults = field(default_factory=MotionFaults)
+    move_landmark: LandmarkMove | None = None
+
+    @property
+    def any(self) -> bool:
+        """Whether any fault is on."""
+        return self != Faults()
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class Scenario:
     """A world, a robot in it, goals and a script."""
@@ -105,6 +217,7 @@ class Scenario:
     goals: tuple[tuple[float, float], ...] = ()
     script: tuple[ScriptCommand, ...] = ()
     source: str = "<memory>"
+    faults: Faults = field(default_factory=Faults)
 
 
 def _pose(f: _Fields, key: str, default: Pose2 | None = None) -> Pose2:
@@ -305,6 +418,61 @@ def _script(doc: _Doc, f: _Fields) -> list[ScriptCommand]:
     return out
 
 
+def _optional(f: _Fields, key: str) -> bool:
+    """Whether ``key`` is given and not null (a null or missing key is marked as read)."""
+    return f.raw(key, None) is not None
+
+
+def _faults(doc: _Doc, f: _Fields, posters: list[Poster]) -> Faults:
+    prob = {"min": 0.0, "max": 1.0}
+    lf = f.mapping("laser")
+    sector = None
+    if _optional(lf, "blind_sector_deg"):
+        a, b = lf.vector("blind_sector_deg", 2)
+        if not 0 < b - a < 360:
+            raise doc.error(f"{lf.path}.blind_sector_deg", f"needs start < end < start + 360, got {[a, b]}")
+        sector = (math.radians(a), math.radians(b))
+    laser = LaserFaults(drop_prob=lf.number("drop_prob", 0.0, **prob), blind_sector=sector,
+                        spurious_prob=lf.number("spurious_prob", 0.0, **prob))
+    lf.finish()
+
+    cf = f.mapping("camera")
+    camera = CameraFaults(black_prob=cf.number("black_prob", 0.0, **prob),
+                          overexposed_prob=cf.number("overexposed_prob", 0.0, **prob),
+                          motion_blur_px=cf.number("motion_blur_px", 0.0, min=0.0, max=1000.0))
+    if camera.black_prob + camera.overexposed_prob > 1:
+        raise doc.error(f"{cf.path}.overexposed_prob", "black_prob + overexposed_prob must be <= 1")
+    cf.finish()
+
+    mf = f.mapping("motion")
+    kidnap_at = kidnap_to = None
+    if _optional(mf, "kidnap_at_s"):
+        kidnap_at = mf.number("kidnap_at_s", min=0.0)
+        if not _optional(mf, "kidnap_to"):
+            raise doc.error(f"{mf.path}.kidnap_to", "missing (kidnap_at_s needs a pose {x, y, theta_deg})")
+        kidnap_to = _pose(mf, "kidnap_to")
+    elif _optional(mf, "kidnap_to"):
+        raise doc.error(f"{mf.path}.kidnap_at_s", "missing (kidnap_to needs a time)")
+    motion = MotionFaults(wheel_slip_prob=mf.number("wheel_slip_prob", 0.0, **prob),
+                          slip_scale=mf.number("slip_scale", 0.0, **prob), kidnap_at_s=kidnap_at, kidnap_to=kidnap_to)
+    mf.finish()
+
+    wf = f.mapping("world")
+    move = None
+    if _optional(wf, "move_landmark"):
+        m = wf.mapping("move_landmark")
+        if not posters:
+            raise doc.error(m.path, "the world has no landmark to move")
+        name = m.string("name", choices=tuple(p.name for p in posters))
+        facing = math.radians(m.number("facing_deg")) if _optional(m, "facing_deg") else None
+        move = LandmarkMove(name=name, at_s=m.number("at_s", min=0.0), to=tuple(m.vector("to", 2)),  # type: ignore[arg-type]
+                            facing=facing)
+        m.finish()
+    wf.finish()
+    f.finish()
+    return Faults(laser=laser, camera=camera, motion=motion, move_landmark=move)
+
+
 def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
     """Build a :class:`Scenario` from YAML text; ``source`` names the file in errors.
 
@@ -326,6 +494,7 @@ def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
     robot = _robot(doc, top.mapping("robot", optional=False))
     goals = tuple(tuple(_vector(doc, g, p, 2)) for p, g in top.items("goals"))
     script = _script(doc, top)
+    faults = _faults(doc, top.mapping("faults"), posters) if _optional(top, "faults") else Faults()
     top.finish()
     try:  # what the world model itself rejects (a box too thin to have four distinct corners...)
         world = World(walls=tuple(walls), boxes=tuple(boxes), posters=tuple(posters))
@@ -341,8 +510,11 @@ def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
         goals=goals,  # type: ignore[arg-type]
         script=tuple(script),
         source=source,
+        faults=faults,
     )
-    _check_start(doc, scenario)
+    _check_free(doc, scenario, scenario.robot.start, "robot.start")
+    if faults.motion.kidnap_to is not None:
+        _check_free(doc, scenario, faults.motion.kidnap_to, "faults.motion.kidnap_to")
     return scenario
 
 
@@ -368,19 +540,27 @@ def _check_extent(doc: _Doc) -> None:
     data = doc.data if isinstance(doc.data, dict) else {}
     for key in ("world", "landmarks", "goals"):
         walk(data.get(key), key)
+    faults = data.get("faults")
+    if isinstance(faults, dict):  # the places a fault puts the robot or a landmark
+        for path in ("motion.kidnap_to", "world.move_landmark.to"):
+            value: object = faults
+            for key in path.split("."):
+                value = value.get(key) if isinstance(value, dict) else None
+            walk(value, f"faults.{path}")
     robot = data.get("robot")
     if isinstance(robot, dict):
         walk(robot.get("start"), "robot.start")
 
 
-def _check_start(doc: _Doc, scenario: Scenario) -> None:
+def _check_free(doc: _Doc, scenario: Scenario, pose: Pose2, path: str) -> None:
+    """Reject a robot pose (field ``path``) where the body overlaps an obstacle."""
     from seeknav.sim.collision import distance_to_segments  # local: keeps the parser light
 
     segs = scenario.world.obstacle_segments()
     if segs.size:
-        d = distance_to_segments(scenario.robot.start.translation, segs)
+        d = distance_to_segments(pose.translation, segs)
         if d < scenario.robot.radius:
-            raise doc.error("robot.start", f"the robot ({scenario.robot.radius:g} m radius) overlaps an obstacle there")
+            raise doc.error(path, f"the robot ({scenario.robot.radius:g} m radius) overlaps an obstacle there")
 
 
 def scenario_names() -> list[str]:

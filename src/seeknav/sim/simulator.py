@@ -4,6 +4,11 @@
 mission sees (the :class:`~seeknav.robot.Robot` protocol: commands, laser, camera, odometry,
 clock); :attr:`Simulation.truth` is the explicit ground-truth API for evaluation code.
 
+The scenario's ``faults`` (:class:`~seeknav.sim.scenario.Faults`) are injected here, one
+small method per fault: lost scans, a blind sector, spurious reflections, black and
+overexposed frames, motion blur while turning, wheel slip, a kidnapped robot and a landmark
+moved during the run. :meth:`GroundTruth.faults` counts what was injected.
+
 Time advances only in :meth:`SimRobot.step`. The laser fires at its rate on simulated time
 (10 Hz for the URG-04LX) at the pose of that instant; the camera renders when a frame is asked
 for and its period has passed. All randomness comes from one ``numpy.random.Generator``
@@ -13,8 +18,11 @@ seeded from the scenario (or the caller), so a seed gives the same run.
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
+from typing import Literal
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -31,6 +39,9 @@ from seeknav.sim.world import Box, Poster, Wall, World
 __all__ = ["Simulation", "SimRobot", "GroundTruth", "TruthSample"]
 
 _PHYSICS_DT = 0.02
+
+Exposure = Literal["normal", "black", "overexposed"]
+"""How a camera frame was exposed: normally, or one of the camera faults."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +79,12 @@ class GroundTruth:
     def bumps(self) -> int:
         """How many times the robot's body hit an obstacle."""
         return self._sim._bumps
+
+    def faults(self) -> dict[str, int]:
+        """How many times each fault was injected so far: ``dropped_scans``, ``spurious_beams``,
+        ``black_frames``, ``overexposed_frames``, ``blurred_frames``, ``slips`` (physics
+        steps), ``kidnaps``, ``landmarks_moved`` (only those that happened)."""
+        return dict(self._sim._fault_counts)
 
 
 class SimRobot:
@@ -157,6 +174,16 @@ class Simulation:
         self._pending_scan: LaserScan | None = None
         self._last_image_time = -math.inf
         self._surfaces = self.world.surface_table() if cfg.camera is not None else None
+        self.faults = scenario.faults
+        self._fault_counts: Counter[str] = Counter()
+        self._kidnap_pending = self.faults.motion.kidnap_at_s is not None
+        self._move_pending = self.faults.move_landmark is not None
+        sector = self.faults.laser.blind_sector
+        angles = cfg.laser.spec.angles()
+        self._blind_beams = (
+            np.zeros(angles.shape, dtype=bool) if sector is None
+            else np.mod(angles - sector[0], 2 * math.pi) <= sector[1] - sector[0]
+        )
         self._history: list[TruthSample] = [TruthSample(0.0, self._pose, self._odom)]
         self.robot = SimRobot(self)
         self.truth = GroundTruth(self)
@@ -181,6 +208,26 @@ class Simulation:
             world = World(walls=self.world.walls + (obstacle,), boxes=self.world.boxes, posters=self.world.posters)
         else:
             raise TypeError(f"add_obstacle needs a Box or a Wall, got {type(obstacle).__name__}")
+        self._set_world(world)
+
+    def move_poster(self, name: str, to: tuple[float, float], *, facing: float | None = None) -> None:
+        """Move the poster ``name`` now: its centre to ``to`` (m, map frame), facing ``facing``
+        (radians; ``None`` keeps its direction). Laser, body and camera see it there from now on.
+
+        Raises
+        ------
+        KeyError
+            For a name that is no poster of the world.
+        """
+        old = self.world.poster(name)
+        moved = Poster.facing(old.name, old.texture, center=to, facing=old.facing_angle if facing is None else facing,
+                              width=old.width, bottom=old.bottom, role=old.role, texture_name=old.texture_name)
+        posters = tuple(moved if p.name == name else p for p in self.world.posters)
+        self._set_world(World(walls=self.world.walls, boxes=self.world.boxes, posters=posters))
+
+    def _set_world(self, world: World) -> None:
+        """Make ``world`` the world of the run: the laser's and the body's segments and the
+        camera's surface table follow it."""
         self.world = world
         self._laser_segments = world.laser_segments(self.scenario.robot.laser.height)
         self._obstacles = world.obstacle_segments()
@@ -197,11 +244,14 @@ class Simulation:
             h = min(_PHYSICS_DT, end - self.time, max(self._next_scan_time - self.time, 1e-9))
             self._move(h)
             self.time += h
+            self._kidnap_if_due()
+            self._move_landmark_if_due()
             if self.time >= self._next_scan_time - 1e-9:
                 self._fire_laser()
 
     def _move(self, h: float) -> None:
         true_step, odom_step, measured = self._motion.advance(h)
+        true_step = self._slip(true_step)
         candidate = self._pose @ true_step
         radius = self.scenario.robot.radius
         if distance_to_segments(candidate.translation, self._obstacles) < radius and (
@@ -214,6 +264,31 @@ class Simulation:
         self._pose = candidate
         self._odom = self._odom @ odom_step
         self._measured = measured
+
+    def _slip(self, true_step: Pose2) -> Pose2:
+        """Fault: the wheels or feet slip during this physics step (odometry does not know)."""
+        m = self.faults.motion
+        if m.wheel_slip_prob <= 0 or true_step == Pose2.identity() or self.rng.random() >= m.wheel_slip_prob:
+            return true_step
+        self._fault_counts["slips"] += 1
+        k = m.slip_scale
+        return Pose2(true_step.x * k, true_step.y * k, true_step.theta * k)
+
+    def _kidnap_if_due(self) -> None:
+        """Fault: the robot is carried elsewhere (the truth jumps, odometry does not)."""
+        m = self.faults.motion
+        if self._kidnap_pending and self.time >= m.kidnap_at_s - 1e-9:  # type: ignore[operator]
+            self._kidnap_pending = False
+            self._pose = m.kidnap_to  # type: ignore[assignment]
+            self._fault_counts["kidnaps"] += 1
+
+    def _move_landmark_if_due(self) -> None:
+        """Fault: someone moves a landmark during the run."""
+        move = self.faults.move_landmark
+        if self._move_pending and self.time >= move.at_s - 1e-9:  # type: ignore[union-attr]
+            self._move_pending = False
+            self.move_poster(move.name, move.to, facing=move.facing)  # type: ignore[union-attr]
+            self._fault_counts["landmarks_moved"] += 1
 
     # ----------------------------------------------------------------- laser
     def laser_ranges(self, map_T_base: Pose2) -> NDArray[np.float64]:
@@ -247,14 +322,63 @@ class Simulation:
         if cfg.dropout_prob > 0:
             # no usable echo (a dark or shiny surface): the URG reports an error code, read as 0
             ranges[self.rng.random(n) < cfg.dropout_prob] = 0.0
+        self._spurious_reflections(ranges)
+        ranges[self._blind_beams] = 0.0  # fault: a blind sector reads the error code
         ranges[ranges >= spec.range_max] = np.inf
-        if cfg.drop_prob > 0 and self.rng.random() < cfg.drop_prob:
-            return  # the whole scan is lost on the way (a dropped message)
+        if self._scan_lost():
+            return
         self._pending_scan = spec.scan(ranges, stamp=stamp)
 
+    def _spurious_reflections(self, ranges: NDArray[np.float64]) -> None:
+        """Fault: some beams echo off something that is not there (dust, rain), short of the truth."""
+        p = self.faults.laser.spurious_prob
+        if p <= 0:
+            return
+        spec = self.scenario.robot.laser.spec
+        hit = self.rng.random(ranges.size) < p
+        if hit.any():
+            far = np.minimum(np.where(ranges > 0, ranges, spec.range_max), spec.range_max)[hit]
+            ranges[hit] = spec.range_min + self.rng.random(int(hit.sum())) * np.maximum(far - spec.range_min, 0.0)
+            self._fault_counts["spurious_beams"] += int(hit.sum())
+
+    def _scan_lost(self) -> bool:
+        """A whole scan lost on the way (a dropped message): ``robot.laser.drop_prob`` and the
+        ``faults.laser.drop_prob`` fault, independent of each other."""
+        keep = (1.0 - self.scenario.robot.laser.drop_prob) * (1.0 - self.faults.laser.drop_prob)
+        if keep < 1.0 and self.rng.random() < 1.0 - keep:
+            self._fault_counts["dropped_scans"] += 1
+            return True
+        return False
+
     # ----------------------------------------------------------------- camera
-    def render(self, map_T_base: Pose2, *, rng: np.random.Generator | None = None) -> NDArray[np.uint8]:
-        """The camera image from ``map_T_base`` with this scenario's image errors."""
+    def render(
+        self,
+        map_T_base: Pose2,
+        *,
+        rng: np.random.Generator | None = None,
+        exposure: Exposure = "normal",
+        turn_rate: float = 0.0,
+    ) -> NDArray[np.uint8]:
+        """The camera image from ``map_T_base`` with this scenario's image errors.
+
+        Parameters
+        ----------
+        map_T_base
+            The robot's pose.
+        rng
+            Source of the lighting changes and noise; the run's generator by default.
+        exposure
+            ``"normal"``, or a faulty exposure: ``"black"`` (no light: the image is sensor
+            noise around 0) or ``"overexposed"`` (saturated: nearly all 255).
+        turn_rate
+            The robot's true turn rate (rad/s): with ``faults.camera.motion_blur_px`` the image
+            is smeared along its x axis by ``motion_blur_px * |turn_rate|`` pixels, before noise.
+
+        Returns
+        -------
+        ndarray
+            ``(camera.height, camera.width)`` uint8 grey image.
+        """
         from seeknav.sim.render import render_view
 
         cfg = self.scenario.robot.camera
@@ -263,16 +387,50 @@ class Simulation:
         gen = rng if rng is not None else self.rng
         gain = 1.0 + (gen.normal(0.0, cfg.lighting_sigma) if cfg.lighting_sigma > 0 else 0.0)
         offset = gen.normal(0.0, cfg.lighting_sigma / 2) if cfg.lighting_sigma > 0 else 0.0
-        return render_view(
+        gain, offset = max(gain, 0.05), offset
+        if exposure == "black":
+            gain, offset = 0.0, 0.0
+        elif exposure == "overexposed":
+            gain, offset = 6.0, 0.6
+        elif exposure != "normal":
+            raise ValueError(f"exposure must be normal, black or overexposed, got {exposure!r}")
+        streak = int(round(self.faults.camera.motion_blur_px * abs(turn_rate)))
+        image = render_view(
             self._surfaces,
             cfg.camera,
             map_T_base,
-            light_gain=max(gain, 0.05),
+            light_gain=gain,
             light_offset=offset,
-            noise_sigma=cfg.noise_sigma,
+            noise_sigma=0.0 if streak > 1 else cfg.noise_sigma,
             blur_sigma=cfg.blur_sigma,
             rng=gen,
         )
+        if streak > 1:
+            image = self._motion_blur(image, streak, noise_sigma=cfg.noise_sigma, rng=gen)
+        return image
+
+    @staticmethod
+    def _motion_blur(image: NDArray[np.uint8], streak: int, *, noise_sigma: float,
+                     rng: np.random.Generator) -> NDArray[np.uint8]:
+        """Fault: a horizontal streak of ``streak`` pixels (a camera that turns during the
+        exposure), then the sensor noise that the renderer left out."""
+        smeared = cv2.blur(image.astype(np.float32), (streak, 1), borderType=cv2.BORDER_REPLICATE)
+        if noise_sigma > 0:
+            smeared += np.float32(noise_sigma) * rng.standard_normal(smeared.shape, dtype=np.float32)
+        return (np.clip(smeared, 0.0, 255.0) + np.float32(0.5)).astype(np.uint8)
+
+    def _exposure_fault(self) -> Exposure:
+        """Fault: this frame is ``"black"`` or ``"overexposed"`` (else ``"normal"``)."""
+        c = self.faults.camera
+        if c.black_prob <= 0 and c.overexposed_prob <= 0:
+            return "normal"
+        u = self.rng.random()
+        kind: Exposure = (
+            "black" if u < c.black_prob else "overexposed" if u < c.black_prob + c.overexposed_prob else "normal"
+        )
+        if kind != "normal":
+            self._fault_counts[f"{kind}_frames"] += 1
+        return kind
 
     def _take_image(self) -> CameraFrame | None:
         cfg = self.scenario.robot.camera
@@ -281,4 +439,9 @@ class Simulation:
         if self.time - self._last_image_time < 1.0 / cfg.rate_hz - 1e-9:
             return None
         self._last_image_time = self.time
-        return CameraFrame(stamp=self.time, image=self.render(self._pose), camera=cfg.camera)
+        exposure = self._exposure_fault()
+        turn_rate = self._motion.velocity[1] if self.faults.camera.motion_blur_px > 0 else 0.0
+        if round(self.faults.camera.motion_blur_px * abs(turn_rate)) > 1:
+            self._fault_counts["blurred_frames"] += 1
+        image = self.render(self._pose, exposure=exposure, turn_rate=turn_rate)
+        return CameraFrame(stamp=self.time, image=image, camera=cfg.camera)

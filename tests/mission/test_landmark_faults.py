@@ -1,0 +1,69 @@
+"""The landmark mission under injected faults: broken frames and lost scans are waited out,
+a dead sensor ends the run with a clear reason."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from seeknav.mission.landmark import LINES, LandmarkMissionConfig, frame_is_informative
+from seeknav.sim import parse_scenario
+from seeknav.sim.scenario import scenario_path
+
+
+def nao_with(faults: str):
+    text = scenario_path("nao-three-landmarks").read_text()
+    return parse_scenario(text + "faults:\n" + "".join(f"  {line}\n" for line in faults.splitlines()))
+
+
+def test_black_and_overexposed_frames_are_not_informative():
+    rng = np.random.default_rng(0)
+    black = np.clip(rng.normal(0, 2, (480, 640)), 0, 255).astype(np.uint8)
+    white = np.clip(255 - np.abs(rng.normal(0, 2, (480, 640))), 0, 255).astype(np.uint8)
+    wall = np.clip(rng.normal(158, 2, (480, 640)), 0, 255).astype(np.uint8)
+    dim = np.clip(rng.normal(25, 2, (480, 640)), 0, 255).astype(np.uint8)
+    assert not frame_is_informative(black) and not frame_is_informative(white)
+    assert frame_is_informative(wall) and frame_is_informative(dim)
+    half = black.copy()
+    half[:, 320:] = wall[:, 320:]  # half the view still shows something
+    assert frame_is_informative(half)
+
+
+def test_bad_frames_and_lost_scans_are_waited_out(run_landmark_mission):
+    run = run_landmark_mission
+    scenario = nao_with("laser: {drop_prob: 0.2}\ncamera: {black_prob: 0.15, overexposed_prob: 0.1}")
+    mission, speaker, sim, _ = run(scenario, 7)
+    faults = sim.truth.faults()
+    assert faults["black_frames"] > 5 and faults["overexposed_frames"] > 5 and faults["dropped_scans"] > 50
+    assert mission.status == "succeeded" and mission.visited == ["F1", "F2", "B"]
+    # every black or overexposed frame the mission was given was skipped, none read as "no object"
+    skipped = [e for e in mission.trace if e.event == "frame-skipped"]
+    assert len(skipped) == mission.skipped_frames > 0
+    said = [u.text for u in speaker.log]
+    clean, clean_speaker, _, _ = run(nao_with("laser: {drop_prob: 0.0}"), 7)
+    assert said.count(LINES["no_object"]) <= [u.text for u in clean_speaker.log].count(LINES["no_object"]) + 1
+
+
+def test_a_dead_camera_ends_the_mission_with_the_reason(run_landmark_mission):
+    run = run_landmark_mission
+    config = LandmarkMissionConfig(walk_drift_deg_per_m=3.0, sensor_timeout=3.0)
+    mission, speaker, sim, _ = run(nao_with("camera: {black_prob: 1.0}"), 1, max_time=60.0, config=config)
+    assert mission.status == "failed"
+    assert speaker.log[-1].text == LINES["sensor_failed"]
+    reason = [e for e in mission.trace if e.event == "sensor-failed"]
+    assert len(reason) == 1 and "camera" in reason[0].detail
+    assert 3.0 < sim.time < 4.0
+    assert LINES["no_object"] not in [u.text for u in speaker.log]  # it never claimed to see nothing
+
+
+def test_a_dead_laser_ends_the_mission_with_the_reason(run_landmark_mission):
+    run = run_landmark_mission
+    config = LandmarkMissionConfig(walk_drift_deg_per_m=3.0, sensor_timeout=2.0)
+    mission, speaker, sim, _ = run(nao_with("laser: {drop_prob: 1.0}"), 1, max_time=60.0, config=config)
+    assert mission.status == "failed" and speaker.log[-1].text == LINES["sensor_failed"]
+    assert "laser" in [e for e in mission.trace if e.event == "sensor-failed"][0].detail
+
+
+def test_timeouts_are_validated():
+    with pytest.raises(ValueError):
+        LandmarkMissionConfig(sensor_timeout=0)
