@@ -1,4 +1,4 @@
-"""The path follower drives a humanoid through walk steps (``VelocityCommand.as_step``)."""
+"""A velocity command as a humanoid walk step (``VelocityCommand.as_step``)."""
 
 from seeknav.geometry import Pose2
 from seeknav.planning.follower import VelocityCommand
