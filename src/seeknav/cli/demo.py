@@ -65,6 +65,7 @@ def run_landmark_mission(
     from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, RobotRecorder, foxglove_available
     from seeknav.mission.landmark import Landmark, LandmarkMission, LandmarkMissionConfig
     from seeknav.mission.speech import make_speaker
+    from seeknav.mission.trace import TraceEvent
     from seeknav.sim.scenario import load_scenario
     from seeknav.sim.simulator import Simulation
     from seeknav.viz.ekf import ekf_figure
@@ -139,7 +140,7 @@ def run_landmark_mission(
     wall = time.perf_counter() - started
     if mission.status == "running":
         mission.status = "failed"
-        mission.trace.append(type(mission.trace[0])(sim.time, mission.state, "timeout", f"{max_time:g} s"))
+        mission.trace.append(TraceEvent(sim.time, mission.state, "timeout", f"{max_time:g} s"))
 
     # ---------------------------------------------------------------- report and pictures
     world = scenario.world

@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from seeknav.errors import BadInput, SeeknavError
 from seeknav.geometry import Pose2, wrap_angle
-from seeknav.mission.landmark import TraceEvent
+from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.mission.speech import TextSpeaker
 from seeknav.planning import INSCRIBED, Costmap, CostmapParams, ExplorationParams, FrontierExplorer, Navigator
 from seeknav.planning import NavigatorParams
@@ -410,7 +410,7 @@ def triangulate_sightings(sightings: Sequence[ObjectSighting], camera: PinholeCa
 
 
 # ------------------------------------------------------------------------------ the mission
-class FindObjectMission:
+class FindObjectMission(TracedMission):
     """Explore, recognize, confirm, locate and drive to an object (module docs).
 
     Parameters
@@ -439,7 +439,7 @@ class FindObjectMission:
         (``start``, ``exploring``, ``facing``, ``confirming``, ``approaching``, ``arriving``,
         ``done``).
     trace
-        One :class:`~seeknav.mission.landmark.TraceEvent` per state change, recognition and
+        One :class:`~seeknav.mission.trace.TraceEvent` per state change, recognition and
         utterance.
     sightings
         Every located recognition.
@@ -448,6 +448,8 @@ class FindObjectMission:
     poses
         ``(stamp, map_T_base)`` at every tick.
     """
+
+    LINES = LINES  # what it says, by key
 
     def __init__(
         self,
@@ -526,17 +528,6 @@ class FindObjectMission:
         return self.robot.latest_scan(), self.robot.latest_image(), od.v
 
     # ------------------------------------------------------------------ helpers
-    def _say(self, key: str) -> None:
-        self.speaker.say(LINES[key], stamp=self.robot.now())
-        self._log("say", LINES[key])
-
-    def _log(self, event: str, detail: str = "") -> None:
-        self.trace.append(TraceEvent(self.robot.now(), self.state, event, detail))
-
-    def _enter(self, state: str) -> None:
-        self.state = state
-        self._log("enter")
-
     def _finish(self, status: Status, key: str, reason: str | None = None) -> None:
         self.robot.stop()
         self.reason = reason

@@ -35,6 +35,7 @@ from seeknav.geometry import Pose2, wrap_angle
 from seeknav.laser.linemap import LineMap
 from seeknav.laser.lines import extract_lines
 from seeknav.mission.speech import TextSpeaker
+from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.ekf import EkfSlam, WalkMotionModel
@@ -43,7 +44,7 @@ from seeknav.slam.target import locate_target
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
-__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "TraceEvent", "Sighting", "LINES",
+__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES",
            "frame_is_informative"]
 
 Status = Literal["running", "succeeded", "failed"]
@@ -181,20 +182,6 @@ class Landmark:
     recognizer: FeatureRecognizer
 
 
-@dataclass(frozen=True, slots=True)
-class TraceEvent:
-    """One line of the mission's tick-by-tick trace."""
-
-    stamp: float
-    state: str
-    event: str
-    detail: str = ""
-
-    def as_dict(self) -> dict:
-        return {"t": round(self.stamp, 3), "state": self.state, "event": self.event,
-                **({"detail": self.detail} if self.detail else {})}
-
-
 @dataclass(frozen=True, slots=True, eq=False)
 class Sighting:
     """A recognition of a landmark in one camera frame (the best one of each landmark is kept
@@ -207,7 +194,7 @@ class Sighting:
     features: Features
 
 
-class LandmarkMission:
+class LandmarkMission(TracedMission):
     """The landmark mission over a :class:`~seeknav.robot.Robot`.
 
     Parameters
@@ -229,6 +216,8 @@ class LandmarkMission:
         The robot's starting ``map_T_base`` if it is known (as a ROS user sets an initial
         pose); by default the map frame is where the robot starts.
     """
+
+    LINES = LINES  # what it says, by key
 
     def __init__(
         self,
@@ -333,17 +322,9 @@ class LandmarkMission:
         return None
 
     # ------------------------------------------------------------------ helpers
-    def _say(self, key: str) -> None:
-        self.speaker.say(LINES[key], stamp=self.robot.now())
-        self._log("say", LINES[key])
-
-    def _log(self, event: str, detail: str = "") -> None:
-        self.trace.append(TraceEvent(self.robot.now(), self.state, event, detail))
-
     def _enter(self, state: str) -> None:
-        self.state = state
         self._frames_seen_in_state = 0
-        self._log("enter")
+        super()._enter(state)
 
     def _candidates(self) -> list[Landmark]:
         return [lm for lm in self.landmarks.values() if lm.role == self.phase and lm.name not in self.visited]
