@@ -64,6 +64,26 @@ def _less(fa, ha, fb, hb):  # pragma: no cover - jit
     return fa < fb or (fa == fb and ha < hb)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sift_up(hk, hv, pos, i, f, h, v):  # pragma: no cover - jit
+    """Put the entry (f, h, v) at heap slot ``i`` or above: parents with larger keys move down."""
+    while i > 0:
+        q = (i - 1) // 2
+        if _less(f, h, hk[q, 0], hk[q, 1]):
+            hk[i, 0] = hk[q, 0]
+            hk[i, 1] = hk[q, 1]
+            w = hv[q]
+            hv[i] = w
+            pos[w] = i
+            i = q
+        else:
+            break
+    hk[i, 0] = f
+    hk[i, 1] = h
+    hv[i] = v
+    pos[v] = i
+
+
 @numba.njit(cache=True, nogil=True)
 def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pragma: no cover - jit
     """Best-first search; returns (g, parent, expanded, found). ``goal < 0`` expands everything.
@@ -141,24 +161,7 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
                     hv[i] = w
                     pos[w] = i
                     i = c
-                lf = hk[size, 0]
-                lh = hk[size, 1]
-                lv = hv[size]
-                while i > 0:
-                    q = (i - 1) // 2
-                    if _less(lf, lh, hk[q, 0], hk[q, 1]):
-                        hk[i, 0] = hk[q, 0]
-                        hk[i, 1] = hk[q, 1]
-                        w = hv[q]
-                        hv[i] = w
-                        pos[w] = i
-                        i = q
-                    else:
-                        break
-                hk[i, 0] = lf
-                hk[i, 1] = lh
-                hv[i] = lv
-                pos[lv] = i
+                _sift_up(hk, hv, pos, i, hk[size, 0], hk[size, 1], hv[size])
         if free[u] == 255:
             continue  # expanded already (it went on the plateau stack after entering the heap)
         gu = g[u]
@@ -211,21 +214,7 @@ def _search(cost, start, goal, blocked_from, cost_weight, use_heuristic):  # pra
                         hv = nv
                     i = size
                     size += 1
-                while i > 0:
-                    q = (i - 1) // 2
-                    if _less(f, h, hk[q, 0], hk[q, 1]):
-                        hk[i, 0] = hk[q, 0]
-                        hk[i, 1] = hk[q, 1]
-                        w = hv[q]
-                        hv[i] = w
-                        pos[w] = i
-                        i = q
-                    else:
-                        break
-                hk[i, 0] = f
-                hk[i, 1] = h
-                hv[i] = v
-                pos[v] = i
+                _sift_up(hk, hv, pos, i, f, h, v)
     return g, parent, expanded, found
 
 
