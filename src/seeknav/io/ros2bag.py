@@ -65,30 +65,64 @@ Examples
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import tempfile
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
-import numpy as np
-from numpy.typing import NDArray
 
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 from seeknav.robot import CameraFrame, Odometry
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
+from seeknav.io.ros_msgs import (  # noqa: F401 - the value types and type names are this module's API too
+    CAMERA_INFO,
+    DETECTION_2D_ARRAY,
+    IMAGE,
+    LASER_SCAN,
+    OCCUPANCY_GRID,
+    ODOMETRY,
+    PATH,
+    POSE_STAMPED,
+    TF_MESSAGE,
+    _FALLBACK_HFOV_DEG,
+    BoxDetection,
+    StampedDetections,
+    StampedGrid,
+    StampedPath,
+    StampedPose,
+    StampedTransform,
+    _camera_info_topic_for,
+    camera_from_info,
+    camera_info_msg,
+    detections_from_msg,
+    detections_msg,
+    grid_from_msg,
+    image_from_msg,
+    image_msg,
+    occupancy_grid_msg,
+    odometry_from_msg,
+    odometry_msg,
+    path_from_msg,
+    path_msg,
+    pose_stamped_msg,
+    scan_from_msg,
+    scan_msg,
+    stamp_to_ns,
+    stamped_pose_from_msg,
+    tf_msg,
+    time_from_msg,
+    transforms_from_msg,
+    typestore,
+)
 
 if TYPE_CHECKING:
-    from seeknav.slam.grid import OccupancyGrid
     from rosbags.interfaces import Connection
-    from rosbags.typesys.store import Typestore
 
 __all__ = [
     "Ros2BagWriter",
@@ -114,197 +148,7 @@ __all__ = [
     "DETECTION_2D_ARRAY",
 ]
 
-LASER_SCAN = "sensor_msgs/msg/LaserScan"
-ODOMETRY = "nav_msgs/msg/Odometry"
-IMAGE = "sensor_msgs/msg/Image"
-CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
-TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
-OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
-PATH = "nav_msgs/msg/Path"
-DETECTION_2D_ARRAY = "vision_msgs/msg/Detection2DArray"
-
 Storage = Literal["sqlite3", "mcap"]
-
-_NS_PER_S = 1_000_000_000
-_INT32_MAX = 2**31 - 1
-_FALLBACK_HFOV_DEG = 60.0
-# Channels and the (R, G, B) channel positions of the image encodings the reader accepts.
-_ENCODINGS: dict[str, tuple[int, tuple[int, int, int] | None]] = {
-    "mono8": (1, None),
-    "8UC1": (1, None),
-    "rgb8": (3, (0, 1, 2)),
-    "bgr8": (3, (2, 1, 0)),
-    "rgba8": (4, (0, 1, 2)),
-    "bgra8": (4, (2, 1, 0)),
-}
-
-
-# --------------------------------------------------------------------------- value types
-@dataclass(frozen=True, slots=True)
-class StampedTransform:
-    """One ``geometry_msgs/TransformStamped`` as a planar transform ``parent_T_child``.
-
-    Parameters
-    ----------
-    stamp
-        Time, seconds.
-    parent, child
-        Frame ids: the header's ``frame_id`` and the ``child_frame_id``.
-    parent_T_child
-        The planar part of the transform (x, y in metres, yaw in radians).
-    z
-        Height of the child frame in the parent frame, metres.
-    static
-        True for a transform from ``/tf_static``.
-    """
-
-    stamp: float
-    parent: str
-    child: str
-    parent_T_child: Pose2
-    z: float = 0.0
-    static: bool = False
-
-
-@dataclass(frozen=True, slots=True)
-class StampedPose:
-    """One ``geometry_msgs/PoseStamped`` as a planar pose ``frame_T_pose``.
-
-    Parameters
-    ----------
-    stamp
-        Time, seconds.
-    frame_id
-        The frame the pose is given in (``map`` by default when written).
-    pose
-        Position (metres) and yaw (radians) in ``frame_id``.
-    z
-        Height, metres.
-    """
-
-    stamp: float
-    frame_id: str
-    pose: Pose2
-    z: float = 0.0
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class StampedGrid:
-    """One ``nav_msgs/OccupancyGrid`` as read from a bag.
-
-    Parameters
-    ----------
-    stamp
-        Time, seconds.
-    frame_id
-        The frame the grid lies in (``map``).
-    grid
-        The map as seeknav's log-odds grid (``resolution`` in metres, ``origin`` the map
-        position of the outer corner of cell ``(0, 0)``), made by
-        :meth:`~seeknav.slam.grid.OccupancyGrid.from_occupancy`. A grid clamps its log-odds
-        and holds "unknown" as log-odds 0, so ROS values at the extremes (0, 100) come back from
-        ``grid.to_occupancy()`` as about 2 and 98, and 50 as unknown; grids that seeknav wrote
-        come back equal.
-    values
-        ``(rows, cols)`` int8: the ROS values exactly as stored (-1 unknown, 0..100), row 0 at
-        the origin, rows growing with y.
-    """
-
-    stamp: float
-    frame_id: str
-    grid: OccupancyGrid
-    values: NDArray[np.int8]
-
-
-@dataclass(frozen=True, slots=True)
-class StampedPath:
-    """One ``nav_msgs/Path`` as planar poses.
-
-    Parameters
-    ----------
-    stamp
-        Time of the path (its header), seconds.
-    frame_id
-        The frame of the path (``map``).
-    poses
-        The path's poses in order (x, y in metres, yaw in radians; heights dropped).
-    stamps
-        The stamp of each pose, seconds.
-    """
-
-    stamp: float
-    frame_id: str
-    poses: list[Pose2]
-    stamps: list[float]
-
-
-@dataclass(frozen=True, slots=True)
-class BoxDetection:
-    """One ``vision_msgs/Detection2D``: a box in image pixels, its class and score.
-
-    Pixel coordinates ``(u, v)`` have pixel centres at integers, as in
-    :class:`~seeknav.sensors.camera.PinholeCamera` and OpenCV (and ROS ``image_geometry``).
-
-    Parameters
-    ----------
-    center
-        ``(u, v)`` of the box centre, pixels.
-    size
-        ``(width, height)`` of the box, pixels (``size_x``, ``size_y``).
-    theta
-        Rotation of the box about its centre, radians (0: axis-aligned).
-    class_id
-        The object's name (the hypothesis' ``class_id``).
-    score
-        The detector's score (the hypothesis' ``score``; for seeknav's feature recognizers,
-        the number of two-way matches).
-    id
-        The detection's id (``Detection2D.id``; empty when there is none).
-    """
-
-    center: tuple[float, float]
-    size: tuple[float, float]
-    theta: float = 0.0
-    class_id: str = ""
-    score: float = 0.0
-    id: str = ""
-
-    @classmethod
-    def from_outline(cls, outline: Any, *, class_id: str = "", score: float = 0.0, id: str = "") -> "BoxDetection":
-        """The axis-aligned box around an ``(N, 2)`` pixel outline (e.g. a recognizer's four corners).
-
-        Raises
-        ------
-        BadInput
-            The outline is empty or not finite.
-        """
-        pts = np.asarray(outline, dtype=np.float64).reshape(-1, 2)
-        if pts.size == 0 or not np.all(np.isfinite(pts)):
-            raise BadInput("a detection outline must be finite (N, 2) pixel coordinates", field="outline")
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        centre, size = (lo + hi) / 2.0, hi - lo
-        return cls((float(centre[0]), float(centre[1])), (float(size[0]), float(size[1])), 0.0, str(class_id),
-                   float(score), str(id))
-
-
-@dataclass(frozen=True, slots=True)
-class StampedDetections:
-    """One ``vision_msgs/Detection2DArray``: the detections in one camera frame.
-
-    Parameters
-    ----------
-    stamp
-        Time of the frame the detections were made in, seconds.
-    frame_id
-        The camera's frame.
-    detections
-        The boxes (the first hypothesis of each ``Detection2D``).
-    """
-
-    stamp: float
-    frame_id: str
-    detections: list[BoxDetection]
 
 
 class BagTopic(NamedTuple):
@@ -324,42 +168,6 @@ class BagRecord(NamedTuple):
             | StampedDetections)
 
 
-# --------------------------------------------------------------------------- shared helpers
-# vision_msgs 4.x (ROS 2 Humble and later), field for field as in ros-perception/vision_msgs'
-# msg/*.msg (comments dropped); a field out of order would serialize into nonsense for ROS users.
-_VISION_MSGS = {
-    "vision_msgs/msg/Point2D": "float64 x\nfloat64 y\n",
-    "vision_msgs/msg/Pose2D": "vision_msgs/Point2D position\nfloat64 theta\n",
-    "vision_msgs/msg/BoundingBox2D": "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
-    "vision_msgs/msg/ObjectHypothesis": "string class_id\nfloat64 score\n",
-    "vision_msgs/msg/ObjectHypothesisWithPose": (
-        "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n"
-    ),
-    "vision_msgs/msg/Detection2D": (
-        "std_msgs/Header header\nvision_msgs/ObjectHypothesisWithPose[] results\n"
-        "vision_msgs/BoundingBox2D bbox\nstring id\n"
-    ),
-    "vision_msgs/msg/Detection2DArray": "std_msgs/Header header\nvision_msgs/Detection2D[] detections\n",
-}
-
-
-@lru_cache(maxsize=1)
-def _typestore() -> "Typestore":
-    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types.
-
-    The message types used here are the same in every ROS 2 distro from Humble on. The
-    vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them.
-    """
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    missing: dict[str, Any] = {}
-    for name, text in _VISION_MSGS.items():
-        if name not in store.types:
-            missing.update(get_types_from_msg(text, name))
-    if missing:
-        store.register(missing)
-    return store
 
 
 @lru_cache(maxsize=1)
@@ -392,27 +200,6 @@ def _static_tf_qos() -> list[Any]:
             avoid_ros_namespace_conventions=False,
         )
     ]
-
-
-def stamp_to_ns(stamp: float, *, what: str) -> int:
-    """Seconds to integer nanoseconds, exactly for the fractional part; ``[0, 2**31)`` seconds only."""
-    value = float(stamp)
-    if not math.isfinite(value) or value < 0.0:
-        raise BadInput(f"the stamp must be finite and >= 0 s, got {stamp!r}", field=f"{what}.stamp")
-    sec = math.floor(value)
-    nsec = round((value - sec) * _NS_PER_S)
-    if nsec >= _NS_PER_S:
-        sec, nsec = sec + 1, nsec - _NS_PER_S
-    if sec > _INT32_MAX:
-        raise BadInput(
-            f"the stamp {stamp!r} s does not fit ROS 2 time (int32 seconds)", field=f"{what}.stamp"
-        )
-    return sec * _NS_PER_S + nsec
-
-
-def _time_from_msg(stamp: Any) -> float:
-    """A ``builtin_interfaces/Time`` as float seconds."""
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 def _check_topic(topic: str) -> str:
@@ -573,136 +360,33 @@ class Ros2BagWriter:
         self._done = True
 
     # ----------------------------------------------------------------- message writers
-    def write_scan(
-        self,
-        topic: str,
-        scan: LaserScan,
-        *,
-        time_increment: float = 0.0,
-        scan_time: float = 0.0,
-    ) -> None:
-        """Write a ``sensor_msgs/msg/LaserScan``.
+    # The messages are built by seeknav.io.ros_msgs (the same ones the nodes send over Zenoh).
+    def write_scan(self, topic: str, scan: LaserScan, *, time_increment: float = 0.0, scan_time: float = 0.0) -> None:
+        """Write a ``sensor_msgs/msg/LaserScan`` (:func:`~seeknav.io.ros_msgs.scan_msg`): the
+        scan's stamp and frame in the header, its ranges (NaN and inf included) as float32."""
+        msg = scan_msg(scan, time_increment=time_increment, scan_time=scan_time)
+        self._write(topic, LASER_SCAN, msg, stamp_to_ns(scan.stamp, what="scan"))
 
-        Parameters
-        ----------
-        topic
-            Absolute topic name, e.g. ``/scan``.
-        scan
-            The scan; its ``stamp`` and ``frame_id`` go into the header, its ranges (metres,
-            NaN and inf included) are stored as float32.
-        time_increment, scan_time
-            Seconds between beams and between scans (0 when unknown, as in many drivers).
-        """
-        if not isinstance(scan, LaserScan):
-            raise TypeError(f"write_scan needs a LaserScan, got {type(scan).__name__}")
-        T = _typestore().types
-        ns = stamp_to_ns(scan.stamp, what="scan")
-        msg = T[LASER_SCAN](
-            header=self._header(ns, scan.frame_id),
-            angle_min=float(scan.angle_min),
-            angle_max=float(scan.angle_max),
-            angle_increment=float(scan.angle_increment),
-            time_increment=float(time_increment),
-            scan_time=float(scan_time),
-            range_min=float(scan.range_min),
-            range_max=float(scan.range_max),
-            ranges=np.asarray(scan.ranges, dtype=np.float32),
-            intensities=np.zeros(0, dtype=np.float32),
-        )
-        self._write(topic, LASER_SCAN, msg, ns)
-
-    def write_odometry(
-        self,
-        topic: str,
-        odom: Odometry,
-        *,
-        frame_id: str = "odom",
-        child_frame_id: str = "base_link",
-    ) -> None:
-        """Write a ``nav_msgs/msg/Odometry``.
-
-        The pose is ``odom.odom_T_base`` (yaw quaternion, ``z = 0``) in ``frame_id``; the twist,
-        in ``child_frame_id``, has ``linear.x = v`` (m/s) and ``angular.z = w`` (rad/s). The
-        covariances are all zero (unknown).
-        """
-        if not isinstance(odom, Odometry):
-            raise TypeError(f"write_odometry needs an Odometry, got {type(odom).__name__}")
-        T = _typestore().types
-        ns = stamp_to_ns(odom.stamp, what="odometry")
-        twist = T["geometry_msgs/msg/Twist"](
-            linear=T["geometry_msgs/msg/Vector3"](x=float(odom.v), y=0.0, z=0.0),
-            angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(odom.w)),
-        )
-        msg = T[ODOMETRY](
-            header=self._header(ns, frame_id),
-            child_frame_id=child_frame_id,
-            pose=T["geometry_msgs/msg/PoseWithCovariance"](
-                pose=self._pose(odom.odom_T_base, 0.0), covariance=np.zeros(36)
-            ),
-            twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
-        )
-        self._write(topic, ODOMETRY, msg, ns)
+    def write_odometry(self, topic: str, odom: Odometry, *, frame_id: str = "odom",
+                       child_frame_id: str = "base_link") -> None:
+        """Write a ``nav_msgs/msg/Odometry`` (:func:`~seeknav.io.ros_msgs.odometry_msg`): the pose
+        ``odom.odom_T_base`` in ``frame_id``, the twist ``v``, ``w`` in ``child_frame_id``."""
+        msg = odometry_msg(odom, frame_id=frame_id, child_frame_id=child_frame_id)
+        self._write(topic, ODOMETRY, msg, stamp_to_ns(odom.stamp, what="odometry"))
 
     def write_image(self, topic: str, frame: CameraFrame) -> None:
         """Write a ``sensor_msgs/msg/Image``, encoding ``mono8`` (rows of ``width`` bytes)."""
-        if not isinstance(frame, CameraFrame):
-            raise TypeError(f"write_image needs a CameraFrame, got {type(frame).__name__}")
-        image = np.ascontiguousarray(frame.image, dtype=np.uint8)
-        height, width = image.shape
-        ns = stamp_to_ns(frame.stamp, what="image")
-        msg = _typestore().types[IMAGE](
-            header=self._header(ns, frame.frame_id),
-            height=height,
-            width=width,
-            encoding="mono8",
-            is_bigendian=0,
-            step=width,
-            data=image.reshape(-1),
-        )
-        self._write(topic, IMAGE, msg, ns)
+        self._write(topic, IMAGE, image_msg(frame), stamp_to_ns(frame.stamp, what="image"))
 
     def write_camera_info(self, topic: str, frame: CameraFrame) -> None:
-        """Write the ``sensor_msgs/msg/CameraInfo`` of ``frame.camera``.
+        """Write the ``sensor_msgs/msg/CameraInfo`` of ``frame.camera``
+        (:func:`~seeknav.io.ros_msgs.camera_info_msg`). Put it on the ``camera_info`` topic
+        beside the image topic (``/camera/image_raw`` -> ``/camera/camera_info``) so that the
+        reader pairs them."""
+        self._write(topic, CAMERA_INFO, camera_info_msg(frame), stamp_to_ns(frame.stamp, what="camera_info"))
 
-        ``K`` is the camera's intrinsic matrix, ``P = [K | 0]``, ``R = I``, distortion
-        ``plumb_bob`` with five zero coefficients; the stamp and frame are the frame's. Put it
-        on the ``camera_info`` topic beside the image topic (``/camera/image_raw`` ->
-        ``/camera/camera_info``) so that the reader pairs them.
-        """
-        if not isinstance(frame, CameraFrame):
-            raise TypeError(f"write_camera_info needs a CameraFrame, got {type(frame).__name__}")
-        T = _typestore().types
-        cam = frame.camera
-        K = cam.K
-        P = np.hstack((K, np.zeros((3, 1))))
-        ns = stamp_to_ns(frame.stamp, what="camera_info")
-        msg = T[CAMERA_INFO](
-            header=self._header(ns, frame.frame_id),
-            height=int(cam.height),
-            width=int(cam.width),
-            distortion_model="plumb_bob",
-            d=np.zeros(5),
-            k=K.reshape(-1).astype(np.float64),
-            r=np.eye(3).reshape(-1),
-            p=P.reshape(-1).astype(np.float64),
-            binning_x=0,
-            binning_y=0,
-            roi=T["sensor_msgs/msg/RegionOfInterest"](
-                x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
-            ),
-        )
-        self._write(topic, CAMERA_INFO, msg, ns)
-
-    def write_tf(
-        self,
-        stamp: float,
-        parent: str,
-        child: str,
-        pose: Pose2,
-        *,
-        z: float = 0.0,
-        topic: str = "/tf",
-    ) -> None:
+    def write_tf(self, stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+                 topic: str = "/tf") -> None:
         """Write a ``tf2_msgs/msg/TFMessage`` holding one transform ``parent_T_child``.
 
         Parameters
@@ -718,59 +402,24 @@ class Ros2BagWriter:
         topic
             ``/tf`` by default.
         """
-        self._write_tf(stamp, parent, child, pose, z=z, topic=topic, qos=())
+        self._write(topic, TF_MESSAGE, tf_msg(stamp, parent, child, pose, z=z), stamp_to_ns(stamp, what="tf"))
 
-    def write_tf_static(
-        self,
-        stamp: float,
-        parent: str,
-        child: str,
-        pose: Pose2,
-        *,
-        z: float = 0.0,
-        topic: str = "/tf_static",
-    ) -> None:
+    def write_tf_static(self, stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+                        topic: str = "/tf_static") -> None:
         """Like :meth:`write_tf`, on ``/tf_static`` with the transient-local (latched) offered QoS."""
-        self._write_tf(stamp, parent, child, pose, z=z, topic=topic, qos=_static_tf_qos())
+        self._write(topic, TF_MESSAGE, tf_msg(stamp, parent, child, pose, z=z), stamp_to_ns(stamp, what="tf"),
+                    qos=_static_tf_qos())
 
-    def write_pose(
-        self,
-        topic: str,
-        stamp: float,
-        pose: Pose2,
-        *,
-        frame_id: str = "map",
-        z: float = 0.0,
-    ) -> None:
+    def write_pose(self, topic: str, stamp: float, pose: Pose2, *, frame_id: str = "map", z: float = 0.0) -> None:
         """Write a ``PoseStamped``: ``pose`` (yaw quaternion, height ``z``) in ``frame_id``."""
-        if not isinstance(pose, Pose2):
-            raise TypeError(f"write_pose needs a Pose2, got {type(pose).__name__}")
-        ns = stamp_to_ns(stamp, what="pose")
-        msg = _typestore().types[POSE_STAMPED](header=self._header(ns, frame_id), pose=self._pose(pose, z))
-        self._write(topic, POSE_STAMPED, msg, ns)
+        msg = pose_stamped_msg(stamp, pose, frame_id=frame_id, z=z)
+        self._write(topic, POSE_STAMPED, msg, stamp_to_ns(stamp, what="pose"))
 
     def write_occupancy_grid(self, topic: str, stamp: float, grid: Any, *, frame_id: str = "map") -> None:
-        """Write a ``nav_msgs/msg/OccupancyGrid``.
+        """Write a ``nav_msgs/msg/OccupancyGrid`` (:func:`~seeknav.io.ros_msgs.occupancy_grid_msg`).
 
-        Parameters
-        ----------
-        topic
-            Absolute topic name, e.g. ``/map``.
-        stamp
-            Time, seconds (the header stamp and ``info.map_load_time``).
-        grid
-            A grid with ``to_occupancy()`` (``(rows, cols)`` ROS values: -1 unknown, 0..100,
-            row 0 at the origin, rows growing with y), ``resolution`` (metres) and ``origin``
-            (``(x, y)`` of the outer corner of cell ``(0, 0)``, metres), such as
-            :class:`seeknav.slam.grid.OccupancyGrid`.
-        frame_id
-            The map frame.
-
-        Notes
-        -----
-        ``info.width`` is the number of columns, ``info.height`` of rows; ``data`` is the
-        values row by row from the origin (ROS order, no flip); ``info.origin`` is the origin
-        at ``z = 0`` with no rotation. ROS stores the resolution as float32.
+        ``grid`` has ``to_occupancy()`` (ROS values -1..100, row 0 at the origin, rows growing
+        with y), ``resolution`` and ``origin``, such as :class:`seeknav.slam.grid.OccupancyGrid`.
 
         Raises
         ------
@@ -778,175 +427,31 @@ class Ros2BagWriter:
             The values are not a non-empty 2-D array in -1..100, or the resolution or origin
             is not finite and positive.
         """
-        if not all(hasattr(grid, name) for name in ("to_occupancy", "resolution", "origin")):
-            raise TypeError(f"write_occupancy_grid needs an occupancy grid, got {type(grid).__name__}")
-        values = np.asarray(grid.to_occupancy())
-        if values.ndim != 2 or values.size == 0:
-            raise BadInput(f"an occupancy grid is a non-empty (rows, cols) array, got shape {values.shape}",
-                           source=self.path, field=f"{topic}.data")
-        if values.min() < -1 or values.max() > 100:
-            raise BadInput("occupancy values must be -1 (unknown) or 0..100", source=self.path, field=f"{topic}.data")
-        resolution = float(grid.resolution)
-        x0, y0 = (float(v) for v in tuple(grid.origin)[:2])
-        if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(x0) and math.isfinite(y0)):
-            raise BadInput(f"the resolution ({resolution}) must be > 0 and the origin ({x0}, {y0}) finite",
-                           source=self.path, field=f"{topic}.info")
-        rows, cols = values.shape
-        T = _typestore().types
-        ns = stamp_to_ns(stamp, what="occupancy_grid")
-        header = self._header(ns, frame_id)
-        info = T["nav_msgs/msg/MapMetaData"](
-            map_load_time=header.stamp,
-            resolution=resolution,
-            width=cols,
-            height=rows,
-            origin=self._pose(Pose2(x0, y0, 0.0), 0.0),
-        )
-        msg = T[OCCUPANCY_GRID](header=header, info=info, data=values.astype(np.int8).reshape(-1))
-        self._write(topic, OCCUPANCY_GRID, msg, ns)
+        msg = occupancy_grid_msg(stamp, grid, frame_id=frame_id, source=self.path, field=topic)
+        self._write(topic, OCCUPANCY_GRID, msg, stamp_to_ns(stamp, what="occupancy_grid"))
 
-    def write_path(
-        self,
-        topic: str,
-        stamp: float,
-        poses: Iterable[Pose2],
-        *,
-        frame_id: str = "map",
-        stamps: Iterable[float] | None = None,
-        z: float = 0.0,
-    ) -> None:
-        """Write a ``nav_msgs/msg/Path``: ``poses`` in ``frame_id``, each a ``PoseStamped``.
-
-        Parameters
-        ----------
-        topic
-            Absolute topic name, e.g. ``/trajectory`` or ``/plan``.
-        stamp
-            Time of the path, seconds.
-        poses
-            The poses in order (yaw quaternions at height ``z``).
-        frame_id
-            The frame of the path and of every pose.
-        stamps
-            The stamp of each pose, seconds (a trajectory's times); default: ``stamp`` for all.
+    def write_path(self, topic: str, stamp: float, poses: Iterable[Pose2], *, frame_id: str = "map",
+                   stamps: Iterable[float] | None = None, z: float = 0.0) -> None:
+        """Write a ``nav_msgs/msg/Path``: ``poses`` in ``frame_id``, each a ``PoseStamped``
+        stamped ``stamps`` (a trajectory's times; default ``stamp`` for all).
 
         Raises
         ------
         BadInput
             ``stamps`` and ``poses`` differ in length, or a stamp is negative or not finite.
         """
-        poses = list(poses)
-        for pose in poses:
-            if not isinstance(pose, Pose2):
-                raise TypeError(f"write_path needs Pose2 poses, got {type(pose).__name__}")
-        ns = stamp_to_ns(stamp, what="path")
-        pose_ns = [ns] * len(poses) if stamps is None else [stamp_to_ns(t, what="path.poses") for t in stamps]
-        if len(pose_ns) != len(poses):
-            raise BadInput(f"{len(pose_ns)} stamps for {len(poses)} poses", source=self.path, field=f"{topic}.poses")
-        T = _typestore().types
-        items = [
-            T[POSE_STAMPED](header=self._header(t, frame_id), pose=self._pose(pose, z))
-            for pose, t in zip(poses, pose_ns)
-        ]
-        self._write(topic, PATH, T[PATH](header=self._header(ns, frame_id), poses=items), ns)
+        msg = path_msg(stamp, poses, frame_id=frame_id, stamps=stamps, z=z, source=self.path, field=topic)
+        self._write(topic, PATH, msg, stamp_to_ns(stamp, what="path"))
 
-    def write_detections(
-        self,
-        topic: str,
-        stamp: float,
-        detections: Iterable[Any],
-        *,
-        frame_id: str = "camera",
-    ) -> None:
-        """Write a ``vision_msgs/msg/Detection2DArray`` (see the module notes on vision_msgs).
-
-        Parameters
-        ----------
-        topic
-            Absolute topic name, e.g. ``/camera/detections``.
-        stamp
-            Time of the camera frame the detections were made in, seconds.
-        detections
-            :class:`BoxDetection` values, or anything with an ``outline`` (``(N, 2)`` pixels,
-            e.g. :class:`seeknav.vision.recognition.Detection` or
-            :class:`seeknav.io.foxglove.ImageDetection`), made into the axis-aligned box around
-            it with its ``label`` (or ``name``) as the class and its ``score``; those whose
-            outline is ``None`` are skipped.
-        frame_id
-            The camera's frame.
-
-        Notes
-        -----
-        Each ``Detection2D`` has the array's header, one hypothesis (``class_id``, ``score``)
-        whose 3D pose is unknown (identity, zero covariance), the box, and ``id``.
-        """
-        boxes = []
-        for det in detections:
-            if not isinstance(det, BoxDetection):
-                outline = getattr(det, "outline", None)
-                if outline is None:
-                    continue
-                label = getattr(det, "label", None) or getattr(det, "name", None) or ""
-                det = BoxDetection.from_outline(outline, class_id=str(label), score=float(getattr(det, "score", 0.0)))
-            boxes.append(det)
-        T = _typestore().types
-        ns = stamp_to_ns(stamp, what="detections")
-        header = self._header(ns, frame_id)
-        unknown_pose = T["geometry_msgs/msg/PoseWithCovariance"](
-            pose=self._pose(Pose2(), 0.0), covariance=np.zeros(36)
-        )
-        items = []
-        for box in boxes:
-            bbox = T["vision_msgs/msg/BoundingBox2D"](
-                center=T["vision_msgs/msg/Pose2D"](
-                    position=T["vision_msgs/msg/Point2D"](x=float(box.center[0]), y=float(box.center[1])),
-                    theta=float(box.theta),
-                ),
-                size_x=float(box.size[0]),
-                size_y=float(box.size[1]),
-            )
-            hypothesis = T["vision_msgs/msg/ObjectHypothesisWithPose"](
-                hypothesis=T["vision_msgs/msg/ObjectHypothesis"](class_id=box.class_id, score=float(box.score)),
-                pose=unknown_pose,
-            )
-            items.append(T["vision_msgs/msg/Detection2D"](header=header, results=[hypothesis], bbox=bbox, id=box.id))
-        msg = T[DETECTION_2D_ARRAY](header=header, detections=items)
-        self._write(topic, DETECTION_2D_ARRAY, msg, ns)
+    def write_detections(self, topic: str, stamp: float, detections: Iterable[Any], *,
+                         frame_id: str = "camera") -> None:
+        """Write a ``vision_msgs/msg/Detection2DArray`` (see the module notes on vision_msgs and
+        :func:`~seeknav.io.ros_msgs.detections_msg`): :class:`BoxDetection` values, or anything
+        with an ``outline``, ``label`` or ``name`` and ``score``, made into boxes."""
+        msg = detections_msg(stamp, detections, frame_id=frame_id)
+        self._write(topic, DETECTION_2D_ARRAY, msg, stamp_to_ns(stamp, what="detections"))
 
     # ----------------------------------------------------------------- internals
-    def _write_tf(
-        self, stamp: float, parent: str, child: str, pose: Pose2, *, z: float, topic: str, qos: Any
-    ) -> None:
-        if not isinstance(pose, Pose2):
-            raise TypeError(f"write_tf needs a Pose2, got {type(pose).__name__}")
-        T = _typestore().types
-        ns = stamp_to_ns(stamp, what="tf")
-        qx, qy, qz, qw = pose.as_quaternion()
-        transform = T["geometry_msgs/msg/TransformStamped"](
-            header=self._header(ns, parent),
-            child_frame_id=child,
-            transform=T["geometry_msgs/msg/Transform"](
-                translation=T["geometry_msgs/msg/Vector3"](x=pose.x, y=pose.y, z=float(z)),
-                rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
-            ),
-        )
-        self._write(topic, TF_MESSAGE, T[TF_MESSAGE](transforms=[transform]), ns, qos=qos)
-
-    @staticmethod
-    def _header(ns: int, frame_id: str) -> Any:
-        T = _typestore().types
-        stamp = T["builtin_interfaces/msg/Time"](sec=ns // _NS_PER_S, nanosec=ns % _NS_PER_S)
-        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=str(frame_id))
-
-    @staticmethod
-    def _pose(pose: Pose2, z: float) -> Any:
-        T = _typestore().types
-        qx, qy, qz, qw = pose.as_quaternion()
-        return T["geometry_msgs/msg/Pose"](
-            position=T["geometry_msgs/msg/Point"](x=pose.x, y=pose.y, z=float(z)),
-            orientation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
-        )
-
     def _require_open(self) -> Any:
         if self._writer is None:
             raise RuntimeError("the Ros2BagWriter is not open: use it in a 'with' block")
@@ -958,7 +463,7 @@ class Ros2BagWriter:
         connection = self._connections.get(topic)
         if connection is None:
             connection = writer.add_connection(
-                topic, msgtype, typestore=_typestore(), offered_qos_profiles=list(qos)
+                topic, msgtype, typestore=typestore(), offered_qos_profiles=list(qos)
             )
             self._connections[topic] = connection
             self._counts[topic] = 0
@@ -968,7 +473,7 @@ class Ros2BagWriter:
                 source=self.path,
                 field=topic,
             )
-        writer.write(connection, ns, _typestore().serialize_cdr(msg, msgtype))
+        writer.write(connection, ns, typestore().serialize_cdr(msg, msgtype))
         self._counts[topic] += 1
 
     def _refuse_existing(self) -> None:
@@ -995,160 +500,13 @@ class Ros2BagWriter:
             shutil.rmtree(tmpdir, ignore_errors=True)
 
 
-# --------------------------------------------------------------------------- the reader
-def _camera_from_info(info: Any) -> PinholeCamera | None:
-    """The pinhole camera of a ``CameraInfo``, or ``None`` for an uncalibrated one (``K`` zero)."""
-    k = np.asarray(info.k, dtype=float).reshape(-1)
-    width, height = int(info.width), int(info.height)
-    if k.size != 9 or not np.all(np.isfinite(k)) or k[0] <= 0 or k[4] <= 0 or width < 1 or height < 1:
-        return None
-    return PinholeCamera(width=width, height=height, fx=k[0], fy=k[4], cx=k[2], cy=k[5], name="camera_info")
-
-
-def _image_from_msg(msg: Any) -> NDArray[np.uint8]:
-    """The ``(rows, cols)`` uint8 gray image of a ``sensor_msgs/Image``."""
-    encoding = str(msg.encoding)
-    if encoding not in _ENCODINGS:
-        raise ValueError(f"unsupported image encoding {encoding!r} (expected one of {', '.join(_ENCODINGS)})")
-    channels, rgb = _ENCODINGS[encoding]
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)
-    if height < 1 or width < 1:
-        raise ValueError(f"empty image ({width}x{height})")
-    data = np.asarray(msg.data, dtype=np.uint8).reshape(-1)
-    if step < width * channels or data.size < step * height:
-        raise ValueError(
-            f"image data of {data.size} bytes does not hold {height} rows of step {step} "
-            f"for {width} {encoding} pixels"
-        )
-    rows = data[: step * height].reshape(height, step)
-    pixels = rows[:, : width * channels].reshape(height, width, channels)
-    if rgb is None:
-        return pixels[:, :, 0].copy()
-    r, g, b = (pixels[:, :, i].astype(np.float32) for i in rgb)
-    # ITU-R BT.601 luma, as OpenCV's RGB2GRAY.
-    return np.clip(np.rint(0.299 * r + 0.587 * g + 0.114 * b), 0, 255).astype(np.uint8)
-
-
-def _scan_from_msg(msg: Any) -> LaserScan:
-    return LaserScan(
-        ranges=np.asarray(msg.ranges, dtype=np.float64),
-        angle_min=float(msg.angle_min),
-        angle_increment=float(msg.angle_increment),
-        range_min=float(msg.range_min),
-        range_max=float(msg.range_max),
-        stamp=_time_from_msg(msg.header.stamp),
-        frame_id=str(msg.header.frame_id),
-    )
-
-
-def _pose_from_msg(pose: Any) -> Pose2:
-    p, q = pose.position, pose.orientation
-    return Pose2.from_quaternion(p.x, p.y, q.x, q.y, q.z, q.w)
-
-
-def _odometry_from_msg(msg: Any) -> Odometry:
-    twist = msg.twist.twist
-    return Odometry(
-        stamp=_time_from_msg(msg.header.stamp),
-        odom_T_base=_pose_from_msg(msg.pose.pose),
-        v=float(twist.linear.x),
-        w=float(twist.angular.z),
-    )
-
-
-def _transforms_from_msg(msg: Any, *, static: bool) -> list[StampedTransform]:
-    out = []
-    for ts in msg.transforms:
-        t, q = ts.transform.translation, ts.transform.rotation
-        out.append(
-            StampedTransform(
-                stamp=_time_from_msg(ts.header.stamp),
-                parent=str(ts.header.frame_id),
-                child=str(ts.child_frame_id),
-                parent_T_child=Pose2.from_quaternion(t.x, t.y, q.x, q.y, q.z, q.w),
-                z=float(t.z),
-                static=static,
-            )
-        )
-    return out
-
-
-def _camera_info_topic_for(image_topic: str) -> str:
-    """The ``camera_info`` topic beside an image topic (image_transport's convention)."""
-    namespace = image_topic.rsplit("/", 1)[0]
-    return f"{namespace}/camera_info"
-
-
-def _stamped_pose_from_msg(msg: Any) -> StampedPose:
-    return StampedPose(
-        stamp=_time_from_msg(msg.header.stamp),
-        frame_id=str(msg.header.frame_id),
-        pose=_pose_from_msg(msg.pose),
-        z=float(msg.pose.position.z),
-    )
-
-
-def _float32_decimal(value: float) -> float:
-    """A float32 field as the shortest decimal that rounds to it (0.05 stored as float32 reads 0.05)."""
-    return float(str(np.float32(value)))
-
-
-def _grid_from_msg(msg: Any) -> StampedGrid:
-    info = msg.info
-    rows, cols = int(info.height), int(info.width)
-    data = np.asarray(msg.data, dtype=np.int8).reshape(-1)
-    if rows < 1 or cols < 1 or data.size != rows * cols:
-        raise ValueError(f"{data.size} cells of data for a {cols}x{rows} (width x height) grid")
-    resolution = _float32_decimal(info.resolution)
-    if not (math.isfinite(resolution) and resolution > 0):
-        raise ValueError(f"the resolution must be > 0, got {resolution}")
-    origin = _pose_from_msg(info.origin)
-    if abs(origin.theta) > 1e-6:
-        raise ValueError(f"a rotated map origin (yaw {origin.theta:.6g} rad) is not supported")
-    from seeknav.slam.grid import OccupancyGrid  # numba and scipy: only when a map is read
-
-    values = data.reshape(rows, cols).copy()
-    grid = OccupancyGrid.from_occupancy(values, resolution=resolution, origin=(origin.x, origin.y))
-    return StampedGrid(_time_from_msg(msg.header.stamp), str(msg.header.frame_id), grid, values)
-
-
-def _path_from_msg(msg: Any) -> StampedPath:
-    return StampedPath(
-        stamp=_time_from_msg(msg.header.stamp),
-        frame_id=str(msg.header.frame_id),
-        poses=[_pose_from_msg(p.pose) for p in msg.poses],
-        stamps=[_time_from_msg(p.header.stamp) for p in msg.poses],
-    )
-
-
-def _box_from_msg(det: Any) -> BoxDetection:
-    hyp = det.results[0].hypothesis if len(det.results) else None
-    centre = det.bbox.center
-    return BoxDetection(
-        center=(float(centre.position.x), float(centre.position.y)),
-        size=(float(det.bbox.size_x), float(det.bbox.size_y)),
-        theta=float(centre.theta),
-        class_id="" if hyp is None else str(hyp.class_id),
-        score=0.0 if hyp is None else float(hyp.score),
-        id=str(det.id),
-    )
-
-
-def _detections_from_msg(msg: Any) -> StampedDetections:
-    return StampedDetections(
-        stamp=_time_from_msg(msg.header.stamp),
-        frame_id=str(msg.header.frame_id),
-        detections=[_box_from_msg(d) for d in msg.detections],
-    )
-
-
 _CONVERTERS = {
-    LASER_SCAN: _scan_from_msg,
-    ODOMETRY: _odometry_from_msg,
-    POSE_STAMPED: _stamped_pose_from_msg,
-    OCCUPANCY_GRID: _grid_from_msg,
-    PATH: _path_from_msg,
-    DETECTION_2D_ARRAY: _detections_from_msg,
+    LASER_SCAN: scan_from_msg,
+    ODOMETRY: odometry_from_msg,
+    POSE_STAMPED: stamped_pose_from_msg,
+    OCCUPANCY_GRID: grid_from_msg,
+    PATH: path_from_msg,
+    DETECTION_2D_ARRAY: detections_from_msg,
 }
 
 
@@ -1162,7 +520,7 @@ class _ImageDecoder:
         """A converter of one ``Image`` message taken by ``camera`` (``None``: unknown camera)."""
 
         def make(msg: Any) -> CameraFrame:
-            image = _image_from_msg(msg)
+            image = image_from_msg(msg)
             rows, cols = image.shape
             cam = camera
             if cam is None:
@@ -1175,7 +533,7 @@ class _ImageDecoder:
                     f"the image is {cols}x{rows} but {info_topic} says {cam.width}x{cam.height}"
                 )
             return CameraFrame(
-                stamp=_time_from_msg(msg.header.stamp),
+                stamp=time_from_msg(msg.header.stamp),
                 image=image,
                 camera=cam,
                 frame_id=str(msg.header.frame_id),
@@ -1328,7 +686,7 @@ class Ros2BagReader:
         from rosbags.highlevel import AnyReader
 
         try:
-            reader = AnyReader([self.path], default_typestore=_typestore())
+            reader = AnyReader([self.path], default_typestore=typestore())
             reader.open()
         except Exception as err:
             raise BadInput(f"not a readable ROS 2 bag: {_describe(err)}", source=self.path) from err
@@ -1358,7 +716,7 @@ class Ros2BagReader:
                 # The first info of each topic serves the images recorded before it.
                 for conn, ts, raw in reader.messages(connections=info_conns):
                     if conn.topic not in cameras:
-                        cameras[conn.topic] = self._decode(reader, conn, ts, raw, _camera_from_info)
+                        cameras[conn.topic] = self._decode(reader, conn, ts, raw, camera_from_info)
                     if len(cameras) == len(info_topics):
                         break
             connections = [c for c in reader.connections if c.topic in wanted or c.topic in info_topics]
@@ -1368,7 +726,7 @@ class Ros2BagReader:
             for conn, ts, raw in reader.messages(connections=connections):
                 topic, msgtype = conn.topic, conn.msgtype
                 if topic in info_topics and msgtype == CAMERA_INFO:
-                    cameras[topic] = self._decode(reader, conn, ts, raw, _camera_from_info)
+                    cameras[topic] = self._decode(reader, conn, ts, raw, camera_from_info)
                     continue
                 if wanted.get(topic) != msgtype:
                     continue
@@ -1379,7 +737,7 @@ class Ros2BagReader:
                 elif msgtype == TF_MESSAGE:
                     static = topic.endswith("tf_static")
                     values = self._decode(
-                        reader, conn, ts, raw, lambda m: _transforms_from_msg(m, static=static)
+                        reader, conn, ts, raw, lambda m: transforms_from_msg(m, static=static)
                     )
                 else:
                     values = [self._decode(reader, conn, ts, raw, _CONVERTERS[msgtype])]
