@@ -30,6 +30,8 @@ COMMANDS = {
     "match": "seeknav.cli.match",
     "recognize": "seeknav.cli.recognize",
     "recog-trial": "seeknav.cli.recog_trial",
+    "node": "seeknav.cli.node",
+    "launch": "seeknav.cli.launch",
 }
 
 

@@ -253,25 +253,71 @@ _VISION_MSGS = {
 }
 
 
+# seeknav's own messages: the lock-step protocol between the robot node and the mission node,
+# and the EKF-SLAM and recognizer services of seeknav.nodes (ROS users need these definitions,
+# like any custom package's, to decode them; the standard topics need nothing).
+SEEKNAV_MSGS = {
+    "seeknav_msgs/msg/RobotCommand": (
+        "uint8 kind\n"  # 0 velocity (v, w), 1 walk step (step), 2 stop
+        "float64 v\nfloat64 w\ngeometry_msgs/Pose2D step\n"
+    ),
+    "seeknav_msgs/msg/StepRequest": (
+        "std_msgs/Header header\nuint64 tick\nseeknav_msgs/RobotCommand[] commands\nfloat64 dt\nbool done\n"
+    ),
+    "seeknav_msgs/msg/RobotStatus": (
+        # time: the robot's clock as the float it keeps (the header holds it in ns)
+        # and the odometry as the floats it keeps (/odom's quaternion rounds the yaw)
+        "std_msgs/Header header\nuint64 tick\nfloat64 time\nbool moving\nbool has_scan\nbool has_image\n"
+        "float64 odom_stamp\ngeometry_msgs/Pose2D odom_pose\nfloat64 v\nfloat64 w\n"
+    ),
+    "seeknav_msgs/msg/RangeBearing": (
+        "float64 range\nfloat64 bearing\nfloat64[4] covariance\nstring label\nfloat64 stamp\n"
+    ),
+    "seeknav_msgs/msg/Landmark": (
+        "int32 id\nstring label\nfloat64 x\nfloat64 y\nfloat64[4] covariance\nint32 observations\n"
+    ),
+    "seeknav_msgs/msg/EkfState": (
+        "std_msgs/Header header\nuint64 sequence\nfloat64[] mean\nfloat64[] covariance\nint32[] ids\n"
+        "string[] labels\nint32[] counts\nint32 next_id\nseeknav_msgs/Landmark[] retired\n"
+        "int32[] associated_observations\nint32[] associated_ids\nint32[] new_observations\nint32[] new_ids\n"
+        "int32[] rejected_observations\nstring[] rejected_reasons\nstring error\n"
+    ),
+    "seeknav_msgs/msg/EkfRequest": (
+        "std_msgs/Header header\nuint64 sequence\n"
+        "uint8 op\n"  # 0 state, 1 reset, 2 predict, 3 update, 4 retire, 5 restore
+        "geometry_msgs/Pose2D increment\nfloat64 steps\nseeknav_msgs/RangeBearing[] observations\n"
+        "int32 landmark_id\nfloat64 drift_per_m\ngeometry_msgs/Pose2D initial_pose\nseeknav_msgs/EkfState state\n"
+    ),
+    "seeknav_msgs/msg/Recognition": (
+        "string name\nbool found\nint32 score\nint32 inliers\nfloat64[] outline\n"
+        "float64[] model_points\nfloat64[] scene_points\n"
+    ),
+    "seeknav_msgs/msg/RecognizeRequest": "std_msgs/Header header\nuint64 sequence\nstring[] names\n",
+    "seeknav_msgs/msg/RecognizeReply": (
+        "std_msgs/Header header\nuint64 sequence\nbool frame_found\nseeknav_msgs/Recognition[] results\n"
+    ),
+}
+
+
 @lru_cache(maxsize=1)
 def typestore() -> "Typestore":
-    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types.
+    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types and seeknav_msgs.
 
     The message types used here are the same in every ROS 2 distro from Humble on. The
-    vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them.
+    vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them, and
+    seeknav's own from :data:`SEEKNAV_MSGS`.
     """
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS2_JAZZY)
-    missing: dict[str, Any] = {}
-    for name, text in _VISION_MSGS.items():
-        if name not in store.types:
-            missing.update(get_types_from_msg(text, name))
-    if missing:
-        store.register(missing)
+    for group in (_VISION_MSGS, SEEKNAV_MSGS):
+        missing: dict[str, Any] = {}
+        for name, text in group.items():
+            if name not in store.types:
+                missing.update(get_types_from_msg(text, name))
+        if missing:
+            store.register(missing)
     return store
-
-
 
 
 def stamp_to_ns(stamp: float, *, what: str) -> int:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Mapping, Sequence
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +48,7 @@ __all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "
            "frame_is_informative"]
 
 Status = Literal["running", "succeeded", "failed"]
+Look = Callable[["CameraFrame", Sequence[str]], tuple["Features | None", list[tuple[str, "Detection"]]]]
 Role = Literal["forward", "back"]
 
 LINES = {
@@ -175,11 +176,12 @@ class LandmarkMissionConfig:
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Landmark:
-    """A landmark the robot was trained to recognize: its name, role and recognizer."""
+    """A landmark the robot was trained to recognize: its name, role and recognizer (``None``
+    when another process recognizes it: the mission's ``look``)."""
 
     name: str
     role: Role
-    recognizer: FeatureRecognizer
+    recognizer: FeatureRecognizer | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -215,6 +217,14 @@ class LandmarkMission(TracedMission):
     initial_pose
         The robot's starting ``map_T_base`` if it is known (as a ROS user sets an initial
         pose); by default the map frame is where the robot starts.
+    slam
+        The EKF-SLAM to use (anything with :class:`~seeknav.slam.ekf.EkfSlam`'s interface,
+        such as a client of a SLAM node); by default one of the walk's motion model, set up
+        with ``initial_pose`` and the calibrated drift, in this process.
+    look
+        ``look(frame, names) -> (features, [(name, detection), ...])``: recognition of the
+        named landmarks in a frame (such as a client of a recognizer node); by default the
+        landmarks' recognizers on ``extractor``'s features, in this process.
     """
 
     LINES = LINES  # what it says, by key
@@ -224,11 +234,13 @@ class LandmarkMission(TracedMission):
         robot: Robot,
         landmarks: Sequence[Landmark],
         *,
-        extractor: FeatureMethod,
+        extractor: FeatureMethod | None = None,
         speaker: TextSpeaker | None = None,
         config: LandmarkMissionConfig | None = None,
         rng: np.random.Generator,
         initial_pose: Pose2 = Pose2(),
+        slam: EkfSlam | None = None,
+        look: Look | None = None,
     ) -> None:
         if robot.camera is None:
             raise SeeknavError("the landmark mission needs a robot with a camera")
@@ -242,8 +254,13 @@ class LandmarkMission(TracedMission):
         self.speaker = speaker or TextSpeaker()
         self.config = config or LandmarkMissionConfig()
         self.rng = rng
-        motion = WalkMotionModel(heading_drift_per_m=math.radians(self.config.walk_drift_deg_per_m))
-        self.ekf = EkfSlam(motion, initial_pose=initial_pose, new_landmarks="labelled")
+        if look is None and extractor is None:
+            raise ValueError("the mission needs a feature extractor, or a look function that recognizes for it")
+        self._look: Look = look if look is not None else self._look_here
+        if slam is None:
+            motion = WalkMotionModel(heading_drift_per_m=math.radians(self.config.walk_drift_deg_per_m))
+            slam = EkfSlam(motion, initial_pose=initial_pose, new_landmarks="labelled")
+        self.ekf = slam
         self.line_map = LineMap()
         self.trace: list[TraceEvent] = []
         self.sightings: dict[str, Sighting] = {}
@@ -331,10 +348,9 @@ class LandmarkMission(TracedMission):
 
     def _recognize(self, frame: CameraFrame, names: Sequence[str]) -> tuple[str, Detection] | None:
         """The best-scoring recognized landmark among ``names`` in ``frame``, with an outline."""
-        features = self.extractor.detect_and_describe(frame.image)
+        features, detections = self._look(frame, names)
         best: tuple[str, Detection] | None = None
-        for name in names:
-            det = self.landmarks[name].recognizer.detect_features(features, rng=self.rng)
+        for name, det in detections:
             if det.found and det.outline is not None and (best is None or det.score > best[1].score):
                 best = (name, det)
         if best is not None:
@@ -344,6 +360,12 @@ class LandmarkMission(TracedMission):
                 self.sightings[name] = Sighting(frame.stamp, name, det, frame.image, features)
             self._log("recognized", f"{name} score {det.score}")
         return best
+
+    def _look_here(self, frame: CameraFrame, names: Sequence[str]) -> tuple[Features | None, list[tuple[str, Detection]]]:
+        """Recognition in this process: the frame's features, extracted once, against each model."""
+        features = self.extractor.detect_and_describe(frame.image)
+        return features, [(name, self.landmarks[name].recognizer.detect_features(features, rng=self.rng))
+                          for name in names]
 
     def _scan_matches(self, frame: CameraFrame) -> bool:
         """Whether the latest scan was taken with ``frame`` (lost scans leave it stale)."""
@@ -385,6 +407,12 @@ class LandmarkMission(TracedMission):
         if lid is None:
             return None
         return self.ekf.landmark(lid).position
+
+    def resumed(self, reason: str) -> None:
+        """Go on after waiting for something outside the mission (a node of its own that was
+        gone): what the sensors gave meanwhile went unread, so their watchdogs start again now."""
+        self._last_good_frame = self._last_scan_time = self.robot.now()
+        self._log("resumed", reason)
 
     def _finish(self, status: Status, key: str) -> None:
         self.robot.stop()

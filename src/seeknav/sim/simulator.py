@@ -327,7 +327,9 @@ class Simulation:
         ranges[ranges >= spec.range_max] = np.inf
         if self._scan_lost():
             return
-        self._pending_scan = spec.scan(ranges, stamp=stamp)
+        # a laser's ranges are float32 (sensor_msgs/LaserScan): a scan that crosses a process
+        # boundary arrives bit for bit as the mission in this process sees it
+        self._pending_scan = spec.scan(ranges.astype(np.float32).astype(np.float64), stamp=stamp)
 
     def _spurious_reflections(self, ranges: NDArray[np.float64]) -> None:
         """Fault: some beams echo off something that is not there (dust, rain), short of the truth."""

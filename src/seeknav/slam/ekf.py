@@ -50,6 +50,7 @@ from seeknav.slam.observation import RangeBearing
 
 __all__ = [
     "EkfSlam",
+    "EkfSnapshot",
     "MotionModel",
     "OdometryMotionModel",
     "WalkMotionModel",
@@ -357,6 +358,24 @@ class UpdateResult:
         return None
 
 
+@dataclass(frozen=True, slots=True, eq=False)
+class EkfSnapshot:
+    """The whole state of an :class:`EkfSlam`: mean, covariance and landmark bookkeeping.
+
+    ``mean`` is ``[x, y, theta, l0x, l0y, ...]`` (``3 + 2n``), ``covariance`` its square
+    covariance; ``ids``, ``labels`` and ``counts`` describe the ``n`` active landmarks in state
+    order; ``next_id`` is the id the next landmark gets; ``retired`` the retired landmarks.
+    """
+
+    mean: NDArray[np.float64]
+    covariance: NDArray[np.float64]
+    ids: tuple[int, ...]
+    labels: tuple[str | None, ...]
+    counts: tuple[int, ...]
+    next_id: int
+    retired: tuple[LandmarkEstimate, ...] = ()
+
+
 # ----------------------------------------------------------------------------------- the filter
 @dataclass(frozen=True, slots=True)
 class _Pair:
@@ -628,6 +647,40 @@ class EkfSlam:
             del lst[k]
         self._retired.append(est)
         return est
+
+    # ------------------------------------------------------------------------- snapshots
+    def snapshot(self) -> EkfSnapshot:
+        """Everything the filter knows, as plain values (to hand over to another process)."""
+        return EkfSnapshot(
+            mean=self._x.copy(),
+            covariance=self._P.copy(),
+            ids=tuple(self._ids),
+            labels=tuple(self._labels),
+            counts=tuple(self._counts),
+            next_id=self._next_id,
+            retired=tuple(self._retired),
+        )
+
+    def restore(self, snapshot: EkfSnapshot) -> None:
+        """Continue from ``snapshot`` (taken by :meth:`snapshot` of a filter with the same options).
+
+        Raises
+        ------
+        BadInput
+            The snapshot's arrays do not fit together.
+        """
+        x = np.asarray(snapshot.mean, dtype=np.float64).reshape(-1)
+        P = np.asarray(snapshot.covariance, dtype=np.float64)
+        n = len(snapshot.ids)
+        if x.size != 3 + 2 * n or P.shape != (x.size, x.size) or not (len(snapshot.labels) == len(snapshot.counts) == n):
+            raise BadInput(f"an EKF snapshot of {n} landmarks needs a mean of {3 + 2 * n} values and a square "
+                           f"covariance of that size, got {x.size} and {P.shape}", field="snapshot")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            raise BadInput("an EKF snapshot must be finite", field="snapshot")
+        self._x, self._P = x.copy(), P.copy()
+        self._ids, self._labels, self._counts = list(snapshot.ids), list(snapshot.labels), list(snapshot.counts)
+        self._next_id = int(snapshot.next_id)
+        self._retired = list(snapshot.retired)
 
     # ------------------------------------------------------------------------- internals
     def _slot(self, landmark_id: int) -> int:

@@ -1,0 +1,67 @@
+"""seeknav launch demo: the landmark mission as separate node processes on this machine.
+
+Starts `seeknav node robot`, `slam`, `recognizer` and `mission` on loopback (Zenoh, ROS 2
+messages, rmw_zenoh's key expressions), waits for the mission to end, and writes into DIR:
+report.json (the mission's result beside the robot's ground truth), mission.json, truth.json,
+trace.json and logs/<node>.log. With the same seed it gives the result `seeknav demo` gives.
+
+--kill-slam-at S kills the SLAM node at S simulated seconds and starts a new one
+--slam-down seconds later: the mission stops the robot and waits, then goes on.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("launch", help="run a mission as separate node processes (Zenoh, ROS 2 messages)",
+                       description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("what", choices=("demo",), help="what to launch: demo (the landmark mission)")
+    p.add_argument("--scenario", default="nao-three-landmarks", metavar="NAME|PATH",
+                   help="scenario (default: nao-three-landmarks)")
+    add_out(p, "launch-out")
+    add_seed(p)
+    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    p.add_argument("--domain-id", type=int, default=0, help="ROS domain id of the nodes (default 0)")
+    p.add_argument("--kill-slam-at", type=float, metavar="S", help="kill the SLAM node at this simulated second")
+    p.add_argument("--slam-down", type=float, default=3.0, metavar="S",
+                   help="wall seconds before a new SLAM node starts (default 3)")
+    add_json(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from seeknav.errors import BadInput
+    from seeknav.nodes.launch import launch_demo
+    from seeknav.nodes.transport import zenoh_available
+    from seeknav.sim.scenario import load_scenario
+
+    if not zenoh_available():
+        raise BadInput("seeknav launch needs eclipse-zenoh: pip install 'seeknav[nodes]'", field="launch")
+    if not 0 <= args.domain_id <= 232:
+        raise BadInput(f"must be in 0..232, got {args.domain_id}", field="--domain-id")
+    if not args.max_time > 0:
+        raise BadInput(f"must be a positive number of seconds, got {args.max_time}", field="--max-time")
+    load_scenario(args.scenario)  # a bad scenario fails here, in one line, before any process starts
+    out = ensure_out_dir(Path(args.out))
+    report = launch_demo(out, scenario=args.scenario, seed=args.seed, max_time=args.max_time,
+                         domain_id=args.domain_id, kill_slam_at=args.kill_slam_at, slam_down_s=args.slam_down,
+                         log=(lambda line: None) if args.json else print)
+    if args.json:
+        print_json(report)
+    else:
+        print(f"seeknav launch demo: {report['scenario']} (seed {report['seed']}): "
+              f"{'success' if report['success'] else 'failed'} after {report['simulated_s']:.1f} s simulated "
+              f"({report['wall_time_s']:.1f} s wall, 4 processes)")
+        for lm in report["landmarks"]:
+            print(f"  {lm['name']:<4} ({lm['role']}): estimated {lm['estimated']}, true {lm['true']}, "
+                  f"error {100 * lm['error_m']:.1f} cm")
+        for pause in report["paused"]:
+            print(f"  paused {pause['from_s']:.1f}-{pause.get('to_s', float('nan')):.1f} s ({pause['reason']}), "
+                  f"robot moved {100 * pause['moved_m']:.1f} cm")
+        print(f"  report: {args.out}/report.json; logs: {args.out}/logs/")
+    return 0 if report["success"] else 1

@@ -1,0 +1,140 @@
+"""seeknav node: run one component as its own process, talking ROS 2 messages over Zenoh.
+
+  robot       the simulated robot of a scenario: /scan, /camera/image_raw, /odom, /tf, /clock
+              (lock-step with the mission: it steps when the mission's /robot/step arrives)
+  slam        EKF-SLAM as the /slam/ekf service; /slam/pose and /slam/state (latched)
+  recognizer  the trained landmark recognizers as the /recognizer/recognize service; /detections
+  planner     /map (latched) + /goal_pose + /slam/pose -> /plan
+  mission     the landmark mission over the robot, slam and recognizer nodes
+
+Key expressions and liveliness tokens are rmw_zenoh's, so ROS 2 nodes on rmw_zenoh_cpp in
+the same domain see these topics. By default a node listens on loopback only (a free port)
+with multicast scouting off: give --listen and --connect to join nodes on other machines, or
+--connect tcp/127.0.0.1:7447 to use an rmw_zenohd router. A node stops on Ctrl-C or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from seeknav.cli.common import add_seed, describe
+
+NODES = ("robot", "slam", "recognizer", "planner", "mission")
+
+
+def add_zenoh_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("Zenoh")
+    g.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help="listen on this endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: loopback, any port)")
+    g.add_argument("--connect", action="append", metavar="ENDPOINT", default=[],
+                   help="connect to this endpoint (another node or a router; repeatable)")
+    g.add_argument("--domain-id", type=int, default=0, help="ROS domain id, 0..232 (default 0)")
+    g.add_argument("--namespace", default="", help="ROS namespace of the nodes, e.g. /robot1 (default none)")
+    g.add_argument("--multicast-scouting", action="store_true",
+                   help="find peers by UDP multicast on the LAN (off by default)")
+
+
+def settings_from(args: argparse.Namespace):
+    from seeknav.nodes.transport import ZenohSettings
+
+    return ZenohSettings(listen=tuple(args.listen or ("tcp/127.0.0.1:0",)), connect=tuple(args.connect),
+                         domain_id=args.domain_id, namespace=args.namespace,
+                         multicast_scouting=args.multicast_scouting)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("node", help="run one component (robot, slam, recognizer, planner, mission) as a Zenoh node",
+                       description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("component", choices=NODES, help="which component")
+    p.add_argument("--scenario", default="nao-three-landmarks", metavar="NAME|PATH",
+                   help="robot, recognizer, mission: the scenario (default: nao-three-landmarks)")
+    add_seed(p)
+    p.add_argument("--out", metavar="DIR", help="robot: where truth.json goes; mission: where its report goes")
+    p.add_argument("--method", default="harris-sift", help="recognizer: feature method (default harris-sift)")
+    p.add_argument("--min-score", type=int, default=5, help="recognizer: matches that make a landmark recognized")
+    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="mission: simulated seconds at most")
+    p.add_argument("--planner", default="astar", help="planner: astar or dijkstra (default astar)")
+    p.add_argument("--robot-radius", type=float, default=0.2, help="planner: robot radius, m (default 0.2)")
+    p.add_argument("--quiet", action="store_true", help="mission: do not echo the spoken lines")
+    add_zenoh_options(p)
+    p.set_defaults(run=run)
+
+
+def _log(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from seeknav.errors import BadInput
+    from seeknav.nodes.transport import Context
+
+    settings = settings_from(args)
+    if args.component in ("robot", "mission") and not args.out:
+        raise BadInput(f"the {args.component} node needs --out DIR", field="--out")
+    stopping = threading.Event()
+
+    def on_signal(signum, frame):  # noqa: ARG001
+        stopping.set()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    with Context(settings) as ctx:
+        node = ctx.node(args.component)
+        try:
+            return _run_component(args, node, stopping)
+        except KeyboardInterrupt:  # SIGTERM is a request to stop (exit 0); Ctrl-C an interruption (130)
+            _log(f"{args.component}: stopped")
+            return 0 if stopping.is_set() else 130
+
+
+def _run_component(args: argparse.Namespace, node, stopping: threading.Event) -> int:
+    import numpy as np
+
+    from seeknav.sim.scenario import load_scenario
+
+    if args.component == "slam":
+        from seeknav.nodes.slam import serve_slam
+
+        serve_slam(node, log=_log, stop=stopping.is_set)
+        return 0
+    if args.component == "planner":
+        from seeknav.nodes.planner import serve_planner
+
+        serve_planner(node, planner=args.planner, robot_radius=args.robot_radius, log=_log, stop=stopping.is_set)
+        return 0
+    scenario = load_scenario(args.scenario)
+    seed = scenario.seed if args.seed is None else int(args.seed)
+    if args.component == "robot":
+        from seeknav.nodes.robot import run_robot_node
+
+        run_robot_node(node, scenario, seed=seed, out=Path(args.out), log=_log)
+        return 0
+    if args.component == "recognizer":
+        from seeknav.nodes.recognizer import RecognizerService, serve_recognizer
+        from seeknav.vision.features import create_method
+
+        rng = np.random.default_rng(seed)
+        recognizers = train_landmark_recognizers(scenario, method=args.method, rng=rng, min_score=args.min_score)
+        service = RecognizerService(recognizers, create_method(args.method), rng=rng)
+        serve_recognizer(node, service, log=_log, stop=stopping.is_set)
+        return 0
+    from seeknav.nodes.mission import run_mission_node
+
+    report = run_mission_node(node, scenario, out=Path(args.out), max_time=args.max_time,
+                              echo=None if args.quiet else _log, log=_log)
+    return 0 if report["success"] else 1
+
+
+def train_landmark_recognizers(scenario, *, method: str, rng, min_score: int) -> dict:
+    """One recognizer per forward and back landmark, trained on its poster's image (as ``seeknav demo`` trains)."""
+    from seeknav.vision.recognition import FeatureRecognizer, train_object_model
+
+    return {
+        p.name: FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng, name=p.name),
+                                  min_score=min_score)
+        for p in scenario.world.posters if p.role in ("forward", "back")
+    }
