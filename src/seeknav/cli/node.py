@@ -75,6 +75,25 @@ def run(args: argparse.Namespace) -> int:
     settings = settings_from(args)
     if args.component in ("robot", "mission") and not args.out:
         raise BadInput(f"the {args.component} node needs --out DIR", field="--out")
+    if args.component in ("robot", "recognizer", "mission"):
+        from seeknav.sim.scenario import load_scenario
+
+        load_scenario(args.scenario)  # a bad scenario fails here, before a session opens
+    if args.component == "recognizer":
+        from seeknav.vision.features import create_method
+
+        create_method(args.method)
+        if args.min_score < 1:
+            raise BadInput(f"must be at least 1, got {args.min_score}", field="--min-score")
+    if args.component == "mission" and not args.max_time > 0:
+        raise BadInput(f"must be a positive number of seconds, got {args.max_time}", field="--max-time")
+    if args.component == "planner":
+        from seeknav.planning.planners import PLANNERS
+
+        if args.planner not in PLANNERS:
+            raise BadInput(f"unknown planner {args.planner!r} (known: {', '.join(sorted(PLANNERS))})", field="--planner")
+        if not args.robot_radius > 0:
+            raise BadInput(f"must be a positive number of metres, got {args.robot_radius}", field="--robot-radius")
     stopping = threading.Event()
 
     def on_signal(signum, frame):  # noqa: ARG001
