@@ -214,6 +214,52 @@ class OdometryMotionModel:
     rotation_var_per_rad: float = math.radians(3.0) ** 2
     floor: tuple[float, float] = (1e-10, 1e-10)
 
+    @classmethod
+    def from_velocity_noise(
+        cls, alphas: tuple[float, float, float, float], *, sample_period: float, speed: float, turn_rate: float,
+    ) -> "OdometryMotionModel":
+        """The model that matches encoders with white speed errors, at a nominal speed and turn rate.
+
+        Wheel encoders sampled every ``sample_period`` seconds whose measured speeds have
+        independent errors ``sigma_v = a1 |v| + a2 |w|`` and ``sigma_w = a3 |v| + a4 |w|`` (the
+        velocity form of the odometry noise, Thrun et al. 2005, 5.3) accumulate, over ``t``
+        seconds at a constant ``(v, w)``, a distance error of variance ``t h sigma_v^2`` and a
+        heading error of variance ``t h sigma_w^2`` (``h = sample_period``). Driving straight at
+        ``speed`` (``t = d / speed``) and turning in place at ``turn_rate`` (``t = |dtheta| /
+        turn_rate``) this is the linear-in-path model of this class with::
+
+            translation_var_per_m  = h a1^2 speed      rotation_var_per_m  = h a3^2 speed
+            translation_var_per_rad = h a2^2 turn_rate  rotation_var_per_rad = h a4^2 turn_rate
+
+        The sideways error that the heading error makes *inside* one increment of length ``d``
+        (variance ``rotation_var_per_m d^3 / 3``) is left at zero: predict with short increments
+        (odometry read at the laser's rate), and the filter carries the heading error from one
+        increment to the next through its Jacobian. The match is exact for motions that drive
+        straight at ``speed`` or turn in place at ``turn_rate``; slower motion makes the model
+        conservative.
+
+        Examples
+        --------
+        >>> m = OdometryMotionModel.from_velocity_noise((0.03, 0.005, 0.02, 0.03), sample_period=0.02,
+        ...                                             speed=0.25, turn_rate=0.75)
+        >>> round(math.sqrt(m.translation_var_per_m), 5)  # m per sqrt(metre)
+        0.00212
+        """
+        a1, a2, a3, a4 = (float(a) for a in alphas)
+        h = float(sample_period)
+        for name, value in (("sample_period", h), ("speed", speed), ("turn_rate", turn_rate)):
+            if not (math.isfinite(value) and value > 0):
+                raise BadInput(f"{name} must be finite and > 0, got {value}", field=name)
+        if not all(math.isfinite(a) and a >= 0 for a in (a1, a2, a3, a4)):
+            raise BadInput(f"alphas must be finite and >= 0, got {alphas}", field="alphas")
+        return cls(
+            translation_var_per_m=h * a1 * a1 * speed,
+            translation_var_per_rad=h * a2 * a2 * turn_rate,
+            lateral_var_per_m=0.0,
+            rotation_var_per_m=h * a3 * a3 * speed,
+            rotation_var_per_rad=h * a4 * a4 * turn_rate,
+        )
+
     def propagate(self, pose: NDArray[np.float64], increment: Pose2) -> tuple[NDArray, NDArray, NDArray]:
         u = increment.as_array()
         new, F_pose, F_inc = compose_jacobians(pose, u)
