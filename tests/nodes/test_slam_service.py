@@ -84,3 +84,15 @@ def test_a_bad_snapshot_is_refused() -> None:
     snap = ekf.snapshot()
     with pytest.raises(BadInput):
         ekf.restore(type(snap)(mean=np.zeros(5), covariance=np.zeros((5, 5)), ids=(), labels=(), counts=(), next_id=0))
+
+
+def test_what_an_update_did_crosses_intact() -> None:
+    ekf = EkfSlam(WalkMotionModel(heading_drift_per_m=DRIFT), initial_pose=START, new_landmarks="labelled")
+    ekf.update([z(2.0, 0.1, "F1"), z(3.0, -0.4, "F2")])
+    # F1 again, F2 far from its estimate (outside the gate), an unlabelled point (not mapped)
+    result = ekf.update([z(2.0, 0.1, "F1"), z(4.5, 0.6, "F2"), z(1.0, 0.0, None)])
+    assert result.associated and result.rejected
+    msg = P.ekf_state_msg(ekf.snapshot(), stamp=1.0, sequence=2, result=result)
+    back = P.update_result_from_msg(typestore().deserialize_cdr(
+        typestore().serialize_cdr(msg, "seeknav_msgs/msg/EkfState"), "seeknav_msgs/msg/EkfState"))
+    assert back == result

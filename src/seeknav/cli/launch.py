@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,9 +48,10 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"must be a positive number of seconds, got {args.max_time}", field="--max-time")
     load_scenario(args.scenario)  # a bad scenario fails here, in one line, before any process starts
     out = ensure_out_dir(Path(args.out))
-    report = launch_demo(out, scenario=args.scenario, seed=args.seed, max_time=args.max_time,
-                         domain_id=args.domain_id, kill_slam_at=args.kill_slam_at, slam_down_s=args.slam_down,
-                         log=(lambda line: None) if args.json else print)
+    with progress(args.max_time, "launch demo") as update:
+        report = launch_demo(out, scenario=args.scenario, seed=args.seed, max_time=args.max_time,
+                             domain_id=args.domain_id, kill_slam_at=args.kill_slam_at, slam_down_s=args.slam_down,
+                             log=(lambda line: None) if args.json else print, on_clock=update)
     if args.json:
         print_json(report)
     else:

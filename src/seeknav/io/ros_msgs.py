@@ -279,8 +279,10 @@ SEEKNAV_MSGS = {
     "seeknav_msgs/msg/EkfState": (
         "std_msgs/Header header\nuint64 sequence\nfloat64[] mean\nfloat64[] covariance\nint32[] ids\n"
         "string[] labels\nint32[] counts\nint32 next_id\nseeknav_msgs/Landmark[] retired\n"
-        "int32[] associated_observations\nint32[] associated_ids\nint32[] new_observations\nint32[] new_ids\n"
-        "int32[] rejected_observations\nstring[] rejected_reasons\nstring error\n"
+        # what the last update did with each observation (UpdateResult), -1 / NaN for "none"
+        "int32[] associated_observations\nint32[] associated_ids\nfloat64[] associated_mahalanobis2\n"
+        "int32[] new_observations\nint32[] new_ids\nint32[] rejected_observations\nstring[] rejected_reasons\n"
+        "int32[] rejected_ids\nfloat64[] rejected_mahalanobis2\nfloat64 joint_nis\nstring error\n"
     ),
     "seeknav_msgs/msg/EkfRequest": (
         "std_msgs/Header header\nuint64 sequence\n"

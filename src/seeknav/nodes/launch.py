@@ -37,7 +37,8 @@ def _node_command(component: str, *extra: str) -> list[str]:
 
 def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int | None = None,
                 max_time: float = 400.0, domain_id: int = 0, kill_slam_at: float | None = None,
-                slam_down_s: float = 3.0, timeout: float = 900.0, log=print) -> dict[str, Any]:
+                slam_down_s: float = 3.0, timeout: float = 900.0, log=print,
+                on_clock=lambda sim_s: None) -> dict[str, Any]:
     """Run the landmark mission as four node processes and return the evaluated report.
 
     Parameters
@@ -49,6 +50,8 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
         ``slam_down_s`` wall seconds later.
     timeout
         Wall seconds the whole run may take before every node is stopped.
+    on_clock
+        Called with the robot's simulated time as it goes (a progress bar).
     """
     from seeknav.io.atomic import write_json_atomic
     from seeknav.nodes import protocol as P
@@ -82,29 +85,27 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
         start("slam", "--connect", hub)
         start("recognizer", "--connect", hub)
         mission = start("mission", "--connect", hub, "--out", str(out), "--max-time", str(max_time), "--quiet")
-        clock = None
-        if kill_slam_at is not None:
-            clock_ctx = Context(ZenohSettings(connect=(hub,), domain_id=domain_id))
-            clock = clock_ctx.node("launcher").subscription(P.CLOCK, "rosgraph_msgs/msg/Clock")
+        clock_ctx = Context(ZenohSettings(connect=(hub,), domain_id=domain_id))
+        clock = clock_ctx.node("launcher").subscription(P.CLOCK, "rosgraph_msgs/msg/Clock")
         killed = False
         sim_now = 0.0
         while mission.poll() is None:
             if time.perf_counter() - started > timeout:
                 raise TimeoutError(f"the launched demo took more than {timeout:g} s")
-            if clock is not None:
-                for item in clock.take_all():
-                    c = item.msg.clock
-                    sim_now = max(sim_now, c.sec + c.nanosec * 1e-9)
-                if not killed and sim_now >= kill_slam_at:
-                    procs["slam"].kill()
-                    procs["slam"].wait()
-                    killed = True
-                    events.append({"event": "slam killed", "sim_s": round(sim_now, 3)})
-                    log(f"launch: killed the slam node at {sim_now:.1f} s simulated")
-                    time.sleep(slam_down_s)
-                    start("slam", "--connect", hub)
-                    events.append({"event": "slam restarted", "after_wall_s": slam_down_s})
-                    log("launch: started a new slam node")
+            for item in clock.take_all():
+                c = item.msg.clock
+                sim_now = max(sim_now, c.sec + c.nanosec * 1e-9)
+            on_clock(sim_now)
+            if kill_slam_at is not None and not killed and sim_now >= kill_slam_at:
+                procs["slam"].kill()
+                procs["slam"].wait()
+                killed = True
+                events.append({"event": "slam killed", "sim_s": round(sim_now, 3)})
+                log(f"launch: killed the slam node at {sim_now:.1f} s simulated")
+                time.sleep(slam_down_s)
+                start("slam", "--connect", hub)
+                events.append({"event": "slam restarted", "after_wall_s": slam_down_s})
+                log("launch: started a new slam node")
             time.sleep(0.05)
         if mission.returncode in (0, 1):  # it finished: the robot node writes its truth and exits
             try:

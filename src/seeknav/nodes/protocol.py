@@ -38,7 +38,7 @@ import numpy as np
 
 from seeknav.geometry import Pose2
 from seeknav.io.ros_msgs import typestore
-from seeknav.slam.ekf import EkfSnapshot, LandmarkEstimate
+from seeknav.slam.ekf import Association, EkfSnapshot, LandmarkEstimate, NewLandmark, Rejection, UpdateResult
 from seeknav.slam.observation import RangeBearing
 
 __all__ = [
@@ -47,7 +47,7 @@ __all__ = [
     "VELOCITY", "STEP", "STOP",
     "OP_STATE", "OP_RESET", "OP_PREDICT", "OP_UPDATE", "OP_RETIRE", "OP_RESTORE",
     "pose2d_msg", "pose_from_pose2d", "clock_msg", "command_msg", "range_bearing_msg", "range_bearing_from_msg",
-    "ekf_state_msg", "snapshot_from_msg",
+    "ekf_state_msg", "snapshot_from_msg", "update_result_from_msg",
 ]
 
 CLOCK = "/clock"
@@ -137,12 +137,29 @@ def ekf_state_msg(snapshot: EkfSnapshot, *, stamp: float, sequence: int, result:
         retired=[_landmark_msg(lm) for lm in snapshot.retired],
         associated_observations=np.asarray([a.observation for a in assoc], i32),
         associated_ids=np.asarray([a.landmark_id for a in assoc], i32),
+        associated_mahalanobis2=np.asarray([a.mahalanobis2 for a in assoc], float),
         new_observations=np.asarray([n.observation for n in new], i32),
         new_ids=np.asarray([n.landmark_id for n in new], i32),
         rejected_observations=np.asarray([r.observation for r in rejected], i32),
         rejected_reasons=[str(r.reason) for r in rejected],
+        rejected_ids=np.asarray([-1 if r.landmark_id is None else r.landmark_id for r in rejected], i32),
+        rejected_mahalanobis2=np.asarray([math.nan if r.mahalanobis2 is None else r.mahalanobis2 for r in rejected],
+                                         float),
+        joint_nis=float(result.joint_nis) if result is not None else 0.0,
         error=error,
     )
+
+
+def update_result_from_msg(msg: Any) -> UpdateResult:
+    """What the update answered by an ``EkfState`` did with each observation."""
+    associated = tuple(Association(int(o), int(i), float(d)) for o, i, d in
+                       zip(msg.associated_observations, msg.associated_ids, msg.associated_mahalanobis2))
+    new = tuple(NewLandmark(int(o), int(i)) for o, i in zip(msg.new_observations, msg.new_ids))
+    rejected = tuple(
+        Rejection(int(o), str(r), None if int(i) < 0 else int(i), None if math.isnan(d) else float(d))
+        for o, r, i, d in zip(msg.rejected_observations, msg.rejected_reasons, msg.rejected_ids,
+                              msg.rejected_mahalanobis2))
+    return UpdateResult(associated, new, rejected, float(msg.joint_nis))
 
 
 def snapshot_from_msg(msg: Any) -> EkfSnapshot:

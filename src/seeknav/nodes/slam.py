@@ -23,15 +23,7 @@ from seeknav.io.ros_msgs import header_msg, pose_stamped_msg, stamp_to_ns, types
 from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS
 from seeknav.nodes.transport import Node, NodeUnavailable
-from seeknav.slam.ekf import (
-    Association,
-    EkfSlam,
-    LandmarkEstimate,
-    NewLandmark,
-    Rejection,
-    UpdateResult,
-    WalkMotionModel,
-)
+from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, UpdateResult, WalkMotionModel
 from seeknav.slam.observation import RangeBearing
 
 __all__ = ["SlamService", "RemoteSlam"]
@@ -198,11 +190,7 @@ class RemoteSlam:
     def update(self, observations: Sequence[RangeBearing]) -> UpdateResult:
         obs = list(observations)
         reply = self._request(P.OP_UPDATE, observations=[P.range_bearing_msg(z) for z in obs])
-        associated = tuple(Association(int(o), int(i), math.nan)
-                           for o, i in zip(reply.associated_observations, reply.associated_ids))
-        new = tuple(NewLandmark(int(o), int(i)) for o, i in zip(reply.new_observations, reply.new_ids))
-        rejected = tuple(Rejection(int(o), str(r)) for o, r in zip(reply.rejected_observations, reply.rejected_reasons))
-        return UpdateResult(associated, new, rejected, math.nan)
+        return P.update_result_from_msg(reply)
 
     def retire(self, landmark_id: int) -> LandmarkEstimate:
         est = self._mirror.landmark(landmark_id)
