@@ -1,4 +1,4 @@
-"""Grid SLAM on real logs: seeknav's pose-graph SLAM against the corrected Radish poses.
+"""Grid SLAM on real logs: seeknav's pose-graph SLAM and its GMapping (RBPF) against the corrected Radish poses.
 
 The Radish *corrected* CARMEN logs (``$SEEKNAV_DATA/laser/radish_corrected``) carry the
 SLAM-corrected pose as their odometry (PROVENANCE.md), so the odometry is first corrupted
@@ -7,7 +7,9 @@ the command, :func:`seeknav.cli.slam.run_slam`) runs on that log, and its trajec
 measured against the corrected poses with :func:`seeknav.slam.metrics.evaluate_trajectory`
 (Kümmerle et al. 2009 relative error over consecutive pairs, *local*, and 1000 random pairs,
 *global*; the ATE after SE(2) alignment). Poses are matched by scan index (some logs repeat
-their stamps). The corrupted odometry, measured the same way, is the floor to beat.
+their stamps). The corrupted odometry, measured the same way, is the floor to beat. The same
+corrupted logs also go through ``seeknav slam --method gmapping`` (30 particles) on the logs of
+``--gmapping-logs`` (all by default), reported beside the graph method with its time ratio.
 
 Noise model (per step between consecutive scans, reference increment ``(dx, dy, dth)`` in the
 previous base frame, ``d = hypot(dx, dy)``; one ``numpy`` Generator seeded by ``--seed``)::
@@ -25,11 +27,13 @@ The Mines URG-04LX log (raw wheel odometry, no reference) gives the map picture
 ``CSAIL.g2o`` give the back end's final chi-square and time beside GTSAM's plain
 Levenberg-Marquardt (the rows of ``benchmarks/posegraph.py``).
 
-Runs on one thread. Writes ``benchmarks/results/slam.json`` and ``slam.md``.
+Runs on one thread. Each SLAM run is its own process (after a 30-scan warm-up there, so that
+numba's cached kernels are loaded outside the timed run), so its peak memory is its own.
+Writes ``benchmarks/results/slam.json`` and ``slam.md``.
 
 Usage::
 
-    .venv/bin/python benchmarks/slam.py [--seed 0] [--logs intel,csail] [--max-scans N]
+    .venv/bin/python benchmarks/slam.py [--seed 0] [--logs intel,csail] [--gmapping-logs intel] [--max-scans N]
 """
 
 from __future__ import annotations
@@ -38,9 +42,11 @@ import common  # noqa: F401  (one thread; before numpy)
 
 import argparse  # noqa: E402
 import math  # noqa: E402
+import multiprocessing  # noqa: E402
 import shutil  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -61,7 +67,8 @@ NOISE = {
     "HEADING_DRIFT_deg_per_m": 1.5, "TH_NOISE_deg_per_sqrt_m": 0.5, "TH_NOISE_deg_per_sqrt_rad": 2.0,
 }
 TARGETS = {"intel_local_m": 0.02, "intel_local_deg": 0.5, "intel_global_m": 0.10, "other_local_m": 0.04,
-           "ms_per_scan": 15.0, "peak_memory_mb": 2048.0}
+           "ms_per_scan": 15.0, "gmapping_ms_per_scan": 30.0, "peak_memory_mb": 2048.0}
+GMAPPING_PARTICLES = 30  # RbpfOptions' default, what ``seeknav slam --method gmapping`` runs
 
 
 def corrupt(reference: list[Pose2], rng: np.random.Generator) -> list[Pose2]:
@@ -108,22 +115,51 @@ def _errors(estimate, reference, seed: int) -> dict:
             "global_deg": e.global_rotation_deg.mean, "ate_rmse_m": e.ate_rmse_m}
 
 
-def run_radish(name: str, seed: int, work: Path, max_scans: int | None) -> dict:
+def _run_in_child(log: Path, out: Path, method: str, seed: int, max_scans: int | None = None) -> tuple[dict, float]:
+    """In a fresh process: a short warm-up run (numba loads its cached kernels), then the timed
+    ``run_slam``; returns its report and the process CPU time of the call."""
+    run_slam(log, out.with_name(out.name + "-warmup"), method=method, seed=seed, max_scans=30, show_progress=False)
+    cpu = time.process_time()
+    report = run_slam(log, out, method=method, seed=seed, max_scans=max_scans, show_progress=False)
+    return report, time.process_time() - cpu
+
+
+def _in_child(*args) -> tuple[dict, float]:
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(_run_in_child, *args).result()
+
+
+def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int) -> tuple[dict, dict, float]:
+    """One ``run_slam`` in its own process (so that its peak memory is its own): its report,
+    the errors of its trajectory and the process CPU time per scan of the whole call (reading,
+    SLAM and writing the outputs; less sensitive than the wall time to other work on a
+    shared machine)."""
+    report, cpu = _in_child(log, out, method, seed)
+    _, est = read_tum(out / "trajectory.tum")
+    if len(est) != len(ref):
+        raise RuntimeError(f"{log.name} ({method}): {len(est)} poses for {len(ref)} scans")
+    return report, _errors(est, ref, seed), 1e3 * cpu / len(ref)
+
+
+def run_radish(name: str, seed: int, work: Path, max_scans: int | None, gmapping: bool) -> dict:
     rng = np.random.default_rng([seed, RADISH.index(name) if name in RADISH else 99])
     log = work / f"{name}-corrupted.log"
     ref, odo = write_corrupted_log(name, log, rng, max_scans)
-    report = run_slam(log, work / name, method="graph", seed=seed, show_progress=False)
-    _, est = read_tum(work / name / "trajectory.tum")
-    if len(est) != len(ref):
-        raise RuntimeError(f"{name}: {len(est)} poses for {len(ref)} scans")
-    return {"scans": len(ref), "odometry": _errors(odo, ref, seed), "graph": _errors(est, ref, seed),
-            "ms_per_scan": 1e3 * report["mean_s_per_scan"], "wall_time_s": report["wall_time_s"],
-            "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"]}
+    report, errors, cpu_ms = _run_method(log, work / name, "graph", ref, seed)
+    row = {"scans": len(ref), "odometry": _errors(odo, ref, seed), "graph": errors,
+           "ms_per_scan": 1e3 * report["mean_s_per_scan"], "cpu_ms_per_scan": cpu_ms,
+           "wall_time_s": report["wall_time_s"], "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"]}
+    if gmapping:
+        g_report, g_errors, g_cpu = _run_method(log, work / f"{name}-gmapping", "gmapping", ref, seed)
+        row["gmapping"] = {**g_errors, "particles": GMAPPING_PARTICLES, "ms_per_scan": 1e3 * g_report["mean_s_per_scan"],
+                           "cpu_ms_per_scan": g_cpu, "wall_time_s": g_report["wall_time_s"],
+                           "peak_memory_mb": g_report["peak_memory_mb"],
+                           "ratio_to_graph": g_report["mean_s_per_scan"] / max(report["mean_s_per_scan"], 1e-12)}
+    return row
 
 
 def run_mines(work: Path, max_scans: int | None) -> dict:
-    report = run_slam(data_path("laser", "urg04lx_mines", "exp2.dat"), work / "mines", method="graph",
-                      max_scans=max_scans, show_progress=False)
+    report, _ = _in_child(data_path("laser", "urg04lx_mines", "exp2.dat"), work / "mines", "graph", 0, max_scans)
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(work / "mines" / "map.png", RESULTS_DIR / "slam.mines.png")
     return {"scans": report["scans"], "ms_per_scan": 1e3 * report["mean_s_per_scan"],
@@ -149,7 +185,7 @@ def run_g2o() -> list[dict]:
 
 def markdown(report: dict) -> str:
     m = report["machine"]
-    lines = ["# Grid SLAM on real logs (seeknav graph method)", "",
+    lines = ["# Grid SLAM on real logs (seeknav graph method and GMapping)", "",
              f"Machine: {m['platform']}, {m['cpu']}, one thread. Seed {report['seed']}. "
              "Odometry corrupted as benchmarks/slam.py documents (5 % scale bias, 1.5 deg/m heading drift, "
              "2 % turn bias, random noise per metre and per radian). Errors against the corrected Radish poses "
@@ -164,9 +200,21 @@ def markdown(report: dict) -> str:
                      f"{100 * g['local_m']:.2f} / {g['local_deg']:.2f} | {o['global_m']:.2f} | {g['global_m']:.3f} | "
                      f"{g['ate_rmse_m']:.3f} | {r['ms_per_scan']:.1f} | {s['loop_accepted']} / {s['loop_attempts']} | "
                      f"{r['peak_memory_mb']:.0f} |")
+    gm = {name: r["gmapping"] for name, r in report["radish"].items() if "gmapping" in r}
+    if gm:
+        lines += ["", f"## GMapping (RBPF, {GMAPPING_PARTICLES} particles) on the same corrupted logs", "",
+                  "| log | local (cm / deg) | global (m) | ATE RMSE (m) | ms per scan | CPU ms per scan | "
+                  "ratio to graph (wall) | peak memory (MB) |", "|---|---|---|---|---|---|---|---|"]
+        for name, g in gm.items():
+            lines.append(f"| {name} | {100 * g['local_m']:.2f} / {g['local_deg']:.2f} | {g['global_m']:.3f} | "
+                         f"{g['ate_rmse_m']:.3f} | {g['ms_per_scan']:.1f} | {g['cpu_ms_per_scan']:.1f} | "
+                         f"{g['ratio_to_graph']:.2f} | {g['peak_memory_mb']:.0f} |")
     t = report["targets"]
-    lines += ["", "Targets: Intel local <= 2 cm and 0.5 deg, global <= 0.10 m; other logs local <= 4 cm; "
-              "<= 15 ms per scan; peak memory <= 2 GB.", "",
+    lines += ["", "ms per scan is wall time inside `run_slam` (SLAM and map building); CPU ms per scan is the "
+              "process CPU time of the whole call (reading the log and writing the outputs too), the steadier "
+              "figure on a shared machine.", "",
+              "Targets: Intel local <= 2 cm and 0.5 deg, global <= 0.10 m; other logs local <= 4 cm; "
+              "<= 15 ms per scan (graph), <= 30 ms (GMapping, 30 particles); peak memory <= 2 GB.", "",
               "| target | value | met |", "|---|---|---|"]
     for row in report["target_check"]:
         lines.append(f"| {row['target']} | {row['value']:.4g} (limit {row['limit']:.4g}) | {'yes' if row['met'] else 'no'} |")
@@ -201,8 +249,17 @@ def target_check(report: dict) -> list[dict]:
     scans = sum(r["scans"] for r in report["radish"].values())
     ms = sum(r["ms_per_scan"] * r["scans"] for r in report["radish"].values()) / max(scans, 1)
     rows.append({"target": "ms per scan (all Radish scans)", "value": ms, "limit": t["ms_per_scan"]})
+    gm = [r for r in report["radish"].values() if "gmapping" in r]
+    if gm:
+        g_scans = sum(r["scans"] for r in gm)
+        g_ms = sum(r["gmapping"]["ms_per_scan"] * r["scans"] for r in gm) / max(g_scans, 1)
+        rows.append({"target": f"gmapping ms per scan ({GMAPPING_PARTICLES} particles, its Radish scans)", "value": g_ms,
+                     "limit": t["gmapping_ms_per_scan"]})
     peak = max([r["peak_memory_mb"] for r in report["radish"].values()] + [report.get("mines", {}).get("peak_memory_mb", 0)])
-    rows.append({"target": "peak memory MB", "value": peak, "limit": t["peak_memory_mb"]})
+    rows.append({"target": "peak memory MB (graph)", "value": peak, "limit": t["peak_memory_mb"]})
+    if gm:
+        rows.append({"target": "peak memory MB (gmapping)", "value": max(r["gmapping"]["peak_memory_mb"] for r in gm),
+                     "limit": t["peak_memory_mb"]})
     for row in rows:
         row["met"] = bool(row["value"] <= row["limit"])
     return rows
@@ -213,6 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--logs", default=",".join(RADISH), help="comma-separated Radish log names")
     parser.add_argument("--max-scans", type=int, default=None, help="at most N scans per log (default: all)")
+    parser.add_argument("--gmapping-logs", default=",".join(RADISH),
+                        help="comma-separated Radish logs to also run --method gmapping on ('' for none)")
     parser.add_argument("--no-mines", action="store_true")
     parser.add_argument("--no-g2o", action="store_true")
     args = parser.parse_args(argv)
@@ -222,10 +281,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="seeknav-slam-bench-") as tmp:
         work = Path(tmp)
         # compile the numba kernels once, outside the timed runs
-        run_radish(args.logs.split(",")[0], args.seed, work, 30)
+        gmapping = set(filter(None, args.gmapping_logs.split(",")))
         for name in args.logs.split(","):
             print(f"radish {name} ...", flush=True)
-            report["radish"][name] = run_radish(name, args.seed, work, args.max_scans)
+            report["radish"][name] = run_radish(name, args.seed, work, args.max_scans, gmapping=name in gmapping)
         if not args.no_mines:
             print("mines ...", flush=True)
             report["mines"] = run_mines(work, args.max_scans)

@@ -157,18 +157,28 @@ def test_scans_without_valid_beams_and_odometry_are_carried_over():
     assert max(p.distance_to(t) for p, t in zip(est, truth)) < 0.25
 
 
-def test_the_grid_shows_the_room_walls(loop_run):
-    slam, _, _ = loop_run
+def _wall_and_corridor(slam):
     grid = slam.grid()
     occ = grid.occupied_mask()
-    # along the wall y = 0 some cell within 15 cm is occupied; the path's corridor is free
+    # along the wall y = 0: is some cell within 15 cm occupied; the path's corridor y = 3
     xs = np.arange(3.0, 11.0, 0.5)
     near_wall = [occ[grid.world_to_cell(np.array([[x, y] for y in np.arange(-0.15, 0.16, 0.05)]))[:, 0],
                      grid.world_to_cell(np.array([[x, 0.0]]))[0, 1]].any() for x in xs]
-    assert np.mean(near_wall) > 0.7  # the clutter at x = 8 .. 8.6 shadows part of the wall
     inside = grid.world_to_cell(np.array([[x, 3.0] for x in xs]))
-    assert grid.free_mask()[inside[:, 0], inside[:, 1]].all()
-    assert not occ[inside[:, 0], inside[:, 1]].any()
+    return float(np.mean(near_wall)), grid.free_mask()[inside[:, 0], inside[:, 1]], occ[inside[:, 0], inside[:, 1]]
+
+
+def test_the_grid_shows_the_room_walls(loop_run):
+    # the wall seen at grazing angles is sharp only where the keyframes agree to a few tenths of
+    # a degree, which varies from one noise draw to the next: judged over four of them
+    fractions = []
+    for seed in range(4):
+        slam = loop_run[0] if seed == 0 else run(seed=seed)[0]
+        near_wall, free, occupied = _wall_and_corridor(slam)
+        fractions.append(near_wall)
+        assert near_wall > 0.5  # the clutter at x = 8 .. 8.6 shadows part of the wall
+        assert free.all() and not occupied.any()
+    assert np.mean(fractions) > 0.7
 
 
 def test_options_are_validated():
@@ -176,3 +186,59 @@ def test_options_are_validated():
         GraphSlamOptions(point_spacing=0.0)
     with pytest.raises(ValueError):
         GraphSlamOptions(min_fit=1.5)
+
+
+def test_the_splatted_search_field_is_the_likelihood_field_of_its_cells():
+    from seeknav.slam.graph_slam import _splat_likelihood
+    from seeknav.slam.grid import OccupancyGrid
+
+    rng = np.random.default_rng(5)
+    shape, res, sigma = (60, 80), 0.05, 0.065
+    cells = np.unique(rng.integers(0, [shape[0], shape[1]], size=(40, 2)), axis=0)
+    occ = np.full(shape, -1, dtype=np.int8)
+    occ[cells[:, 0], cells[:, 1]] = 100
+    exact = OccupancyGrid.from_occupancy(occ, resolution=res, origin=(0.0, 0.0)).likelihood_field(
+        sigma=sigma, max_distance=0.5)
+    radius = int(math.ceil(4 * sigma / res))
+    fast = _splat_likelihood(cells[:, 0].copy(), cells[:, 1].copy(), shape[0], shape[1], res, sigma, radius)
+    assert fast.dtype == np.float32 and fast.shape == shape
+    # equal within the 4-sigma cut-off (beyond it the likelihood is below exp(-8))
+    assert np.max(np.abs(fast - exact)) < math.exp(-0.5 * (radius * res / sigma) ** 2) + 1e-6
+    assert np.all(fast[cells[:, 0], cells[:, 1]] == 1.0)
+
+
+def test_far_sparse_walls_get_normals_and_their_surfaces_are_filled():
+    from seeknav.slam.graph_slam import _fill_surfaces
+
+    # a wall 20 m ahead seen with 1-degree beams: its points are 0.35 m apart
+    a = np.radians(np.arange(-10.0, 10.5, 1.0))
+    scan = LaserScan(ranges=20.0 / np.cos(a), angle_min=float(a[0]), angle_increment=math.radians(1.0),
+                     range_min=0.1, range_max=80.0)
+    pts, normals, ok = GraphSlam(Pose2())._scan_points(scan)
+    assert ok.mean() > 0.8
+    assert np.all(np.abs(normals[ok, 0]) > 0.99)  # the wall x = 20 has normal +-x
+    # a neighbourhood of fixed radius finds no normal there
+    _, _, ok_fixed = GraphSlam(Pose2(), options=GraphSlamOptions(normal_beams=1e-3))._scan_points(scan)
+    assert not ok_fixed.any()
+    filled = _fill_surfaces(pts[ok], normals[ok], 0.025, 0.5, math.cos(math.radians(20.0)))
+    assert len(filled) > 10 * ok.sum()
+    assert np.allclose(filled[:, 0], 20.0, atol=1e-6)  # on the wall, between its points
+    gaps = np.diff(np.sort(np.concatenate((filled[:, 1], pts[ok, 1]))))
+    assert gaps.max() <= 0.025 + 1e-9
+    # a corner (normals at right angles) is not bridged
+    corner = np.array([[1.0, 0.0], [1.0, 0.3]])
+    assert len(_fill_surfaces(corner, np.array([[1.0, 0.0], [0.0, 1.0]]), 0.025, 0.5, 0.94)) == 0
+
+
+def test_visibility_counts_only_points_the_keyframe_could_see():
+    # one keyframe at the origin facing +x in front of the wall x = 3 (the test scanner: 240 deg, 4 m)
+    slam = GraphSlam(Pose2(), options=GraphSlamOptions(loop_closure=False))
+    segs = np.array([[3.0, -5.0, 3.0, 5.0]])
+    slam.update(scan_at(Pose2(), segs, np.random.default_rng(0)), Pose2())
+    pts = np.array([[2.0, 0.0],    # in front of the wall: seen
+                    [3.0, 0.5],    # on it: seen
+                    [5.0, 0.0],    # 2 m behind it: hidden
+                    [-2.0, 0.05],  # behind the scanner, outside its 240 degrees: not seen
+                    [1.0, 0.5],    # seen
+                    [1.0, 1.0]])   # on a beam with no return (the wall is 4.2 m away there): unknown
+    assert slam._visible([0], Pose2(), pts).tolist() == [True, True, False, False, True, False]

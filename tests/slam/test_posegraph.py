@@ -108,3 +108,25 @@ def test_real_pose_graphs_optimize(data_dir):
         assert r.final_chi2 < 0.1 * r.initial_chi2
         assert r.final_chi2 < 100  # both optima are near 40-45 with this chi-square
         assert optimize(g, robust="gnc").final_chi2 == pytest.approx(r.final_chi2, rel=1e-3)
+
+
+def test_gnc_reports_the_false_closure_and_skipping_it_gives_the_inlier_solution():
+    g, truth = loop_graph(np.random.default_rng(1))
+    g.add_edge(7, 33, Pose2(0.0, 0.0, 0.0), INFO)
+    false_edge = len(g.edges) - 1
+    r = optimize(g, robust="gnc")
+    assert r.outliers == (false_edge,)
+    # least squares without that edge is the robust solution, and it still counts in chi2
+    skipped = optimize(g, skip_edges={false_edge})
+    assert position_error(skipped.poses, truth) < 0.15
+    assert max(p.distance_to(r.poses[k]) for k, p in skipped.poses.items()) < 0.01
+    assert skipped.final_chi2 > 1e3  # the false edge's residual, left out of the solution only
+
+
+def test_edge_chi2_sums_to_chi2():
+    g, _ = loop_graph(np.random.default_rng(2))
+    from seeknav.slam.posegraph import edge_chi2
+
+    per_edge = edge_chi2(g)
+    assert per_edge.shape == (len(g.edges),) and np.all(per_edge >= 0)
+    assert per_edge.sum() == pytest.approx(chi2(g))

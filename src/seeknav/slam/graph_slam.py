@@ -18,19 +18,27 @@ a robust GTSAM back end.
    keyframe keeps only its decimated points with normals and its ranges as float32 (no grid).
    Other scans are attached to the latest keyframe by their front-end relative pose.
 3. **Loop closure.** Keyframes older than the local submap whose estimated position lies
-   within a radius that grows with the distance travelled since the last accepted closure
-   (the pose uncertainty of the front end) are candidates. The newest keyframes (a query
-   cloud) are matched against the candidate's neighbourhood by an exact branch-and-bound
-   correlative search over that uncertainty window (Hess et al. 2016, section V), refined by
-   point-to-line Gauss-Newton, and accepted only when the match is strict: a high
-   correlative score, a large fraction of query points on the candidate's surfaces, enough
-   of them, a small covariance in every direction, and a refinement that stays where the
-   search put it.
+   within a radius (the pose uncertainty of the front end, which grows with the distance
+   travelled since the last accepted closure, plus the typical range of the scans) are
+   candidates. The newest keyframes (a query cloud) are matched against the candidate's
+   neighbourhood by an exact branch-and-bound correlative search over that uncertainty
+   window (Hess et al. 2016, section V) on a likelihood field of the candidate's points and
+   of the surfaces between them, refined by point-to-line Gauss-Newton, and accepted only
+   when the match is strict: a high correlative score, a large fraction of query points on
+   the candidate's surfaces, enough of them, a small covariance in every direction, and a
+   refinement that stays where the search put it. Score and fraction count against the
+   query points that the candidate's scans could have seen (on a beam with a return, not
+   behind it), so that a partial overlap (a large hall entered from elsewhere) is judged by
+   what overlaps.
 4. **Back end.** Each accepted closure adds an edge and the graph is optimized with
    :func:`seeknav.slam.posegraph.optimize` (GTSAM Levenberg-Marquardt) with a robust kernel on
    the loop edges: graduated non-convexity by default, or dynamic covariance scaling, so one
    false loop closure that passes verification cannot bend the map (Grisetti et al. 2010,
-   Olson & Agarwal 2013).
+   Olson & Agarwal 2013). With GNC, closures that agree with the estimate are optimized by
+   least squares from it (without the edges GNC rejected before); one that disagrees is too,
+   and stands if afterwards no edge is pushed beyond GNC's inlier bound, otherwise GNC
+   decides. GNC thus runs only where it can change the answer (a tenth of the optimizations
+   on Intel), and least squares from a good estimate costs a few iterations.
 
 The ``map`` frame is the odometry frame at the first scan (``map_T_base`` of the first scan
 is its ``odom_T_base``).
@@ -63,7 +71,7 @@ from scipy.spatial import cKDTree
 from seeknav.geometry import Pose2, wrap_angle
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.grid import OccupancyGrid
-from seeknav.slam.posegraph import PoseGraph, optimize
+from seeknav.slam.posegraph import PoseGraph, edge_chi2, optimize
 
 __all__ = ["GraphSlamOptions", "GraphSlam", "LoopClosure", "MatchQuality"]
 
@@ -80,8 +88,10 @@ class GraphSlamOptions:
     ---------
     point_spacing
         Scan points are decimated to this spacing along the scan before matching and storing.
-    normal_radius
-        Neighbours within this distance (along the scan) give a point's surface normal.
+    normal_radius, normal_beams
+        Neighbours within this distance (along the scan) give a point's surface normal; far
+        from the scanner, within ``normal_beams`` times the spacing of neighbouring beams there
+        (range times angle increment) when that is larger.
     submap_keyframes
         The local submap holds the points of this many latest keyframes.
     max_correspondence_distance
@@ -121,8 +131,10 @@ class GraphSlamOptions:
         Growth of the window per metre travelled since the last accepted closure.
     loop_max_window_xy, loop_max_window_theta
         Caps of the search window.
-    loop_overlap_distance
-        Two keyframes this far apart (beyond the uncertainty) can still see the same place.
+    loop_overlap_distance, loop_overlap_range_fraction
+        Two keyframes this far apart (beyond the uncertainty) can still see the same place;
+        or, when larger, this fraction of the median range of the latest keyframe's points (in
+        open spaces scans overlap from farther apart).
     loop_max_candidates
         Candidates verified per keyframe at most (the nearest, on distinct parts of the
         trajectory).
@@ -131,21 +143,32 @@ class GraphSlamOptions:
     loop_query_keyframes, loop_candidate_halfwidth
         The query is the latest ``loop_query_keyframes`` keyframes; a candidate is matched
         with its ``loop_candidate_halfwidth`` neighbours on either side.
+    loop_max_range
+        Loop-closure matching uses the points within this distance of their keyframe (the
+        search grids grow with the square of the candidate's extent; far points are sparse and
+        carry the largest angular error).
     loop_resolution
         Finest cell of the correlative search, metres.
     loop_query_spacing
         Query points are decimated to this spacing for the search.
     loop_min_score
-        Mean likelihood of the query points at the correlative optimum, at least.
+        Mean likelihood of the query points at the correlative optimum, at least; the mean is
+        over the query points that the candidate's scans could have seen (on a beam with a
+        return, not behind it), so a partial overlap is judged by what overlaps.
+    loop_min_visible_fraction
+        At least this fraction of the query points must be visible to the candidate's scans.
     loop_min_inlier_fraction, loop_min_inliers
-        After refinement, at least this fraction (and number) of query points on a surface.
+        After refinement, at least this fraction of the visible query points (and this number)
+        on a surface.
     loop_max_sigma_xy, loop_max_sigma_theta
         Largest standard deviations of the refined match (every direction), at most.
     loop_max_refine_shift, loop_max_refine_turn
         The refinement may move the correlative optimum by at most this much (metres,
         radians); farther, the optimum was not the refinement's basin.
     loop_edge_sigma_floor
-        Floors ``(xy, theta)`` added to a loop edge's standard deviations.
+        Floors ``(xy, theta)`` added to a loop edge's standard deviations (a loop closure
+        matches against a neighbourhood of keyframes whose own relative poses carry the front
+        end's errors: on the Radish logs accepted closures err by 3 to 9 cm, up to a degree).
 
     Back end
     --------
@@ -161,6 +184,12 @@ class GraphSlamOptions:
         Accepted closures that agree with the current estimate (their chi-square below the
         99 % bound of 3 degrees of freedom) wait until this many keyframes have passed since
         the last optimization; one that disagrees triggers it at once.
+    gnc_step
+        ``robust="gnc"``: the growth of GNC's control parameter per outer iteration (see
+        :func:`~seeknav.slam.posegraph.optimize`). Only an optimization that a disagreeing (or
+        external) closure triggers runs GNC; one for agreeing closures only runs
+        Levenberg-Marquardt from the current estimate without the edges the last GNC rejected
+        (those closures already agree with the estimate, so they cannot bend it).
 
     Map
     ---
@@ -174,6 +203,7 @@ class GraphSlamOptions:
 
     point_spacing: float = 0.05
     normal_radius: float = 0.25
+    normal_beams: float = 2.5
     submap_keyframes: int = 8
     max_correspondence_distance: float = 0.5
     sensor_sigma: float = 0.02
@@ -198,40 +228,46 @@ class GraphSlamOptions:
     loop_max_window_xy: float = 4.0
     loop_max_window_theta: float = math.radians(30.0)
     loop_overlap_distance: float = 2.0
+    loop_overlap_range_fraction: float = 1.0
     loop_max_candidates: int = 2
     loop_search_distance: float = 1.0
     loop_query_keyframes: int = 3
     loop_candidate_halfwidth: int = 5
+    loop_max_range: float = 20.0
     loop_resolution: float = 0.05
     loop_query_spacing: float = 0.1
     loop_min_score: float = 0.45
+    loop_min_visible_fraction: float = 0.25
     loop_min_inlier_fraction: float = 0.5
     loop_min_inliers: int = 40
     loop_max_sigma_xy: float = 0.03
     loop_max_sigma_theta: float = math.radians(1.0)
     loop_max_refine_shift: float = 0.3
     loop_max_refine_turn: float = math.radians(6.0)
-    loop_edge_sigma_floor: tuple[float, float] = (0.03, math.radians(0.5))
+    loop_edge_sigma_floor: tuple[float, float] = (0.05, math.radians(1.0))
     robust: Literal["none", "huber", "cauchy", "dcs", "geman-mcclure", "gnc"] = "gnc"
     kernel_width: float = 1.0
     max_iterations: int = 50
     optimize_every: int = 20
+    gnc_step: float = 3.0
     grid_resolution: float = 0.05
     max_clear_range: float = 0.0
 
     def __post_init__(self) -> None:
         if self.max_clear_range < 0:
             raise ValueError(f"GraphSlamOptions.max_clear_range must be >= 0, got {self.max_clear_range}")
-        positive = ("point_spacing", "normal_radius", "max_correspondence_distance", "sensor_sigma",
-                    "inlier_distance", "keyframe_distance", "keyframe_angle", "loop_resolution",
+        positive = ("point_spacing", "normal_radius", "normal_beams", "max_correspondence_distance", "sensor_sigma",
+                    "inlier_distance", "keyframe_distance", "keyframe_angle", "loop_max_range", "loop_resolution",
                     "loop_query_spacing", "grid_resolution", "max_time_gap")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"GraphSlamOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.submap_keyframes < 1 or self.loop_query_keyframes < 1 or self.loop_max_candidates < 0:
             raise ValueError("GraphSlamOptions: submap_keyframes and loop_query_keyframes must be >= 1")
-        if not 0 < self.min_fit <= 1 or not 0 < self.loop_min_inlier_fraction <= 1:
-            raise ValueError("GraphSlamOptions: min_fit and loop_min_inlier_fraction must be in (0, 1]")
+        if not self.gnc_step > 1:
+            raise ValueError(f"GraphSlamOptions.gnc_step must be > 1, got {self.gnc_step}")
+        if not all(0 < getattr(self, f) <= 1 for f in ("min_fit", "loop_min_inlier_fraction", "loop_min_visible_fraction")):
+            raise ValueError("GraphSlamOptions: min_fit, loop_min_inlier_fraction and loop_min_visible_fraction must be in (0, 1]")
 
 
 # --------------------------------------------------------------------------- results
@@ -265,7 +301,7 @@ class LoopClosure:
     """A loop-closure attempt between keyframes ``i`` (old) and ``j`` (new).
 
     ``accepted`` says whether it became an edge; ``reason`` why not (``"score"``,
-    ``"inliers"``, ``"covariance"``, ``"unstable"``, ``"too_few_points"``) or ``"accepted"``.
+    ``"overlap"``, ``"inliers"``, ``"covariance"``, ``"unstable"``, ``"too_few_points"``) or ``"accepted"``.
     """
 
     i: int
@@ -280,14 +316,15 @@ class LoopClosure:
 # --------------------------------------------------------------------------- numba kernels
 @numba.njit(cache=True)
 def _normals(px, py, radius, max_flatness):  # pragma: no cover - jit
-    """Unit normals of ordered scan points from the neighbours within ``radius`` (PCA), and
-    whether each is trustworthy (enough neighbours, a line-like neighbourhood)."""
+    """Unit normals of ordered scan points from the neighbours within ``radius[i]`` of point
+    ``i`` (PCA), and whether each is trustworthy (enough neighbours, a line-like
+    neighbourhood)."""
     n = px.size
     nx = np.zeros(n)
     ny = np.zeros(n)
     ok = np.zeros(n, dtype=np.bool_)
-    r2 = radius * radius
     for i in range(n):
+        r2 = radius[i] * radius[i]
         sx = 0.0
         sy = 0.0
         cnt = 0
@@ -400,6 +437,95 @@ def _p2l_system(qx0, qy0, x, y, th, idx, ref_p, ref_n, scale, sigma, inlier_dist
             for v in range(3):
                 H[u, v] += w * jj[u] * jj[v]
     return H, g, cnt, sse
+
+
+@numba.njit(cache=True)
+def _splat_likelihood(rows, cols, n_rows, n_cols, res, sigma, radius):  # pragma: no cover - jit
+    """``(n_rows, n_cols)`` float32: per cell ``exp(-d^2 / (2 sigma^2))``, ``d`` the distance
+    (metres, cell centres) to the nearest of the occupied cells ``(rows, cols)`` within
+    ``radius`` cells (0 beyond): the likelihood field of the occupied cells, computed from
+    them alone in ``O(cells * radius^2)`` rather than by a distance transform of the grid."""
+    out = np.zeros((n_rows, n_cols), dtype=np.float32)
+    lut = np.empty((radius + 1, radius + 1), dtype=np.float32)
+    k = -0.5 * (res / sigma) ** 2
+    for a in range(radius + 1):
+        for b in range(radius + 1):
+            lut[a, b] = math.exp(k * (a * a + b * b)) if a * a + b * b <= radius * radius else 0.0
+    for i in range(rows.size):
+        r0 = rows[i]
+        c0 = cols[i]
+        for r in range(max(0, r0 - radius), min(n_rows, r0 + radius + 1)):
+            dr = abs(r - r0)
+            for c in range(max(0, c0 - radius), min(n_cols, c0 + radius + 1)):
+                v = lut[dr, abs(c - c0)]
+                if v > out[r, c]:
+                    out[r, c] = v
+    return out
+
+
+@numba.njit(cache=True)
+def _fill_surfaces(points, normals, step, max_gap, min_cos):  # pragma: no cover - jit
+    """Points every ``step`` along the segments between consecutive rows of ``points`` that lie
+    on one surface: closer than ``max_gap``, normals within ``acos(min_cos)`` of each other
+    and of the segment's own normal. Far from the scanner a scan's points are sparse; the
+    surfaces between them are what a correlative score must see."""
+    n = points.shape[0]
+    total = 0
+    for i in range(n - 1):
+        dx = points[i + 1, 0] - points[i, 0]
+        dy = points[i + 1, 1] - points[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        if step < d <= max_gap:
+            total += int(d / step)
+    out = np.empty((total, 2))
+    m = 0
+    for i in range(n - 1):
+        dx = points[i + 1, 0] - points[i, 0]
+        dy = points[i + 1, 1] - points[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        if not step < d <= max_gap:
+            continue
+        k = int(d / step)
+        na = normals[i]
+        nb = normals[i + 1]
+        if abs(na[0] * nb[0] + na[1] * nb[1]) < min_cos:
+            continue
+        # the segment's normal (-dy, dx) / d agrees with the points' normals
+        if abs(-dy * na[0] + dx * na[1]) < min_cos * d or abs(-dy * nb[0] + dx * nb[1]) < min_cos * d:
+            continue
+        for t in range(1, k + 1):
+            f = t / (k + 1.0)
+            out[m, 0] = points[i, 0] + f * dx
+            out[m, 1] = points[i, 1] + f * dy
+            m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True)
+def _max_pyramid(base, n_levels):  # pragma: no cover - jit
+    """``levels[h][r, c]``: the maximum of ``base`` over the ``2^h x 2^h`` cells starting at
+    ``(r, c)`` (clipped at the border); the precomputation grids of Hess et al. 2016."""
+    nr, nc = base.shape
+    levels = np.zeros((n_levels, nr, nc), dtype=np.float32)
+    levels[0] = base
+    tmp = np.empty((nr, nc), dtype=np.float32)
+    for h in range(1, n_levels):
+        s = 1 << (h - 1)
+        prev = levels[h - 1]
+        for r in range(nr):
+            for c in range(nc):
+                v = prev[r, c]
+                if r + s < nr and prev[r + s, c] > v:
+                    v = prev[r + s, c]
+                tmp[r, c] = v
+        cur = levels[h]
+        for r in range(nr):
+            for c in range(nc):
+                v = tmp[r, c]
+                if c + s < nc and tmp[r, c + s] > v:
+                    v = tmp[r, c + s]
+                cur[r, c] = v
+    return levels
 
 
 @numba.njit(cache=True)
@@ -535,7 +661,8 @@ def _voxel(points: NDArray[np.float64], spacing: float) -> NDArray[np.float64]:
     if len(points) == 0:
         return points
     keys = np.floor(points / spacing).astype(np.int64)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys -= keys.min(axis=0)
+    _, first = np.unique(keys[:, 1] * (int(keys[:, 0].max()) + 1) + keys[:, 0], return_index=True)
     return points[np.sort(first)]
 
 
@@ -579,6 +706,7 @@ class _Stats:
     loop_rejected: dict[str, int] = field(default_factory=dict)
     external_constraints: int = 0
     optimizations: int = 0
+    robust_optimizations: int = 0
     optimization_seconds: float = 0.0
 
 
@@ -634,6 +762,9 @@ class GraphSlam:
         self._version = 0  # bumps when keyframe poses change
         self._opt_version = 0  # bumps when an optimization moves the keyframes
         self._pending = 0  # accepted closures not optimized yet
+        self._pending_urgent = False  # one of them disagrees with the estimate (or is external)
+        self._outlier_edges: frozenset[int] = frozenset()  # loop edges the last GNC rejected
+        self._edges_at_optimization = 0  # edges in the graph at the last optimization
         self._last_optimized_keyframe = 0
         self._last_search_path = -math.inf
         self._field_cache: dict[int, tuple[int, _Cloud, tuple]] = {}
@@ -648,7 +779,8 @@ class GraphSlam:
     @property
     def stats(self) -> dict:
         """Counts of what happened so far (scans, keyframes, matches, fallbacks, loop closures
-        tried / accepted / rejected by reason, optimizations)."""
+        tried / accepted / rejected by reason, optimizations, and how many of them ran the
+        robust kernel rather than least squares from the estimate)."""
         s = self._stats
         return {
             "scans": s.scans, "keyframes": s.keyframes, "matched": s.matched,
@@ -656,7 +788,8 @@ class GraphSlam:
             "scans_without_points": s.scans_without_points, "scans_without_odometry": s.scans_without_odometry,
             "time_gaps": s.time_gaps, "loop_attempts": s.loop_attempts, "loop_accepted": s.loop_accepted,
             "loop_rejected": dict(s.loop_rejected), "external_constraints": s.external_constraints,
-            "optimizations": s.optimizations, "optimization_seconds": round(s.optimization_seconds, 6),
+            "optimizations": s.optimizations, "robust_optimizations": s.robust_optimizations,
+            "optimization_seconds": round(s.optimization_seconds, 6),
         }
 
     def keyframe_poses(self) -> list[Pose2]:
@@ -781,6 +914,8 @@ class GraphSlam:
         meas = i_T_j if i < j else i_T_j.inverse()
         self._graph.add_edge(a, b, meas, np.asarray(information, dtype=float))
         self._stats.external_constraints += 1
+        self._pending += 1
+        self._pending_urgent = True
         if optimize_now:
             self.optimize()
 
@@ -790,12 +925,38 @@ class GraphSlam:
 
     def optimize(self) -> None:
         """Optimize the pose graph now (robust kernel of the options on the loop edges)."""
+        urgent = self._pending_urgent or not self._pending
         self._pending = 0
+        self._pending_urgent = False
         self._last_optimized_keyframe = len(self._keyframes) - 1
         if not self._graph.loop_edges():
             return
         o = self.options
-        res = optimize(self._graph, robust=o.robust, kernel_width=o.kernel_width, max_iterations=o.max_iterations)
+        res = None
+        if o.robust == "gnc":
+            # least squares from the current estimate, without the edges the last GNC found to
+            # be outliers; when a new closure disagreed, it stands only if afterwards every
+            # edge is an inlier by GNC's own bound (then it is a minimum of GNC's truncated
+            # cost too), otherwise GNC decides
+            before = edge_chi2(self._graph) if urgent else None
+            res = optimize(self._graph, robust="none", max_iterations=o.max_iterations,
+                           skip_edges=self._outlier_edges)
+            if urgent:
+                # edges over the bound that the solution pushed there (a few of a thousand
+                # inliers lie beyond a 99 % bound by chance: those say nothing), or new ones
+                after = edge_chi2(self._graph, res.poses)
+                pushed = (after > _CHI2_3DOF_99) & (before <= _CHI2_3DOF_99)
+                pushed[self._edges_at_optimization:] = after[self._edges_at_optimization:] > _CHI2_3DOF_99
+                pushed[list(self._outlier_edges)] = False
+                if pushed.any():
+                    self._stats.optimization_seconds += res.seconds
+                    res = None
+        if res is None:
+            res = optimize(self._graph, robust=o.robust, kernel_width=o.kernel_width,
+                           max_iterations=o.max_iterations, gnc_step=o.gnc_step)
+            self._outlier_edges = frozenset(res.outliers)
+            self._stats.robust_optimizations += 1
+        self._edges_at_optimization = len(self._graph.edges)
         self._stats.optimizations += 1
         self._stats.optimization_seconds += res.seconds
         last = len(self._keyframes) - 1
@@ -822,7 +983,11 @@ class GraphSlam:
             return empty, empty, np.zeros(0, dtype=bool)
         p = self.base_T_laser.transform_points(p_laser)
         px, py = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
-        nx, ny, ok = _normals(px, py, o.normal_radius, 0.1)
+        # far from the scanner the beams spread apart: the neighbourhood grows with the range
+        # so that it holds a few beams on either side (else far surfaces would get no normal)
+        reach = np.hypot(p_laser[:, 0], p_laser[:, 1]) * abs(scan.angle_increment)
+        radius = np.maximum(o.normal_radius, o.normal_beams * reach)
+        nx, ny, ok = _normals(px, py, radius, 0.1)
         keep = _decimate(px, py, o.point_spacing)
         return p[keep], np.column_stack((nx, ny))[keep], ok[keep]
 
@@ -853,16 +1018,19 @@ class GraphSlam:
         self._submap_field = None
         self._version += 1
 
-    def _cloud(self, ids, frame: Pose2 | None = None) -> _Cloud:
-        """Normal-carrying points of keyframes ``ids`` in the map frame (or in ``frame``)."""
+    def _cloud(self, ids, frame: Pose2 | None = None, *, max_range: float = math.inf) -> _Cloud:
+        """Normal-carrying points of keyframes ``ids`` (those within ``max_range`` of their
+        keyframe) in the map frame (or in ``frame``)."""
         pts, nrm = [], []
         to_frame = None if frame is None else frame.inverse()
         for k in ids:
             kf = self._keyframes[k]
-            if not kf.normal_ok.any():
+            sel = kf.normal_ok
+            if math.isfinite(max_range):
+                sel = sel & (np.hypot(kf.points[:, 0], kf.points[:, 1]) <= max_range)
+            if not sel.any():
                 continue
             pose = self._graph.nodes[k] if to_frame is None else to_frame @ self._graph.nodes[k]
-            sel = kf.normal_ok
             pts.append(pose.transform_points(kf.points[sel].astype(np.float64)))
             nrm.append(pose.rotate_vectors(kf.normals[sel].astype(np.float64)))
         if not pts:
@@ -937,30 +1105,26 @@ class GraphSlam:
 
     # ------------------------------------------------------------------ correlative search
     def _search_field(self, cloud: _Cloud, margin: float):
-        """The branch-and-bound grids of a cloud: likelihood field at ``loop_resolution`` and
-        its max-pooled levels (Hess et al. 2016, precomputation grids)."""
+        """The branch-and-bound grids of a cloud: likelihood field at ``loop_resolution`` of its
+        points and of the surfaces between neighbouring ones (:func:`_fill_surfaces`), and its
+        max-pooled levels (Hess et al. 2016, precomputation grids)."""
         o = self.options
         res = o.loop_resolution
         lo = cloud.points.min(axis=0) - margin
         hi = cloud.points.max(axis=0) + margin
         shape = (int(math.ceil((hi[1] - lo[1]) / res)) + 1, int(math.ceil((hi[0] - lo[0]) / res)) + 1)
-        occ = np.full(shape, -1, dtype=np.int8)
-        cells = np.floor((cloud.points - lo) / res).astype(np.int64)
-        occ[cells[:, 1], cells[:, 0]] = 100
-        g = OccupancyGrid.from_occupancy(occ, resolution=res, origin=(float(lo[0]), float(lo[1])))
-        base = g.likelihood_field(sigma=2.0 * o.sensor_sigma + 0.5 * res, max_distance=0.5).astype(np.float32)
-        n_levels = 7
-        levels = np.zeros((n_levels,) + base.shape, dtype=np.float32)
-        levels[0] = base
-        for h in range(1, n_levels):
-            s = 1 << (h - 1)
-            prev = levels[h - 1]
-            cur = prev.copy()
-            cur[:-s, :] = np.maximum(cur[:-s, :], prev[s:, :])
-            cur2 = cur.copy()
-            cur2[:, :-s] = np.maximum(cur2[:, :-s], cur[:, s:])
-            levels[h] = cur2
-        return levels, (float(lo[0]), float(lo[1]))
+        filled = _fill_surfaces(cloud.points, cloud.normals, 0.5 * res, o.max_correspondence_distance,
+                                math.cos(math.radians(20.0)))
+        pts = np.vstack((cloud.points, filled)) if len(filled) else cloud.points
+        flat = np.unique(np.floor((pts[:, 1] - lo[1]) / res).astype(np.int64) * shape[1]
+                         + np.floor((pts[:, 0] - lo[0]) / res).astype(np.int64))
+        cells = np.column_stack((flat % shape[1], flat // shape[1]))
+        sigma = 2.0 * o.sensor_sigma + 0.5 * res
+        # beyond 4 sigma the likelihood is below 4e-4 of its peak: left at zero
+        radius = max(1, int(math.ceil(min(0.5, 4.0 * sigma) / res)))
+        base = _splat_likelihood(np.ascontiguousarray(cells[:, 1]), np.ascontiguousarray(cells[:, 0]),
+                                 shape[0], shape[1], res, sigma, radius)
+        return _max_pyramid(base, 7), (float(lo[0]), float(lo[1]))
 
     def _correlative(self, cloud: _Cloud, fieldgrids, query: NDArray[np.float64], guess: Pose2,
                      window_xy: float, window_theta: float, min_score: float) -> tuple[float, Pose2 | None]:
@@ -1032,7 +1196,10 @@ class GraphSlam:
             return
         self._last_search_path = path_j
         window_xy, window_theta = self._loop_window()
-        radius = window_xy + o.loop_overlap_distance
+        # keyframes closer than the typical range of the scans see the same surfaces
+        pts_j = self._keyframes[j].points
+        typical = float(np.median(np.hypot(pts_j[:, 0], pts_j[:, 1]))) if len(pts_j) else 0.0
+        radius = window_xy + max(o.loop_overlap_distance, o.loop_overlap_range_fraction * typical)
         cur = self._graph.nodes[j]
         first_recent = j - max(o.submap_keyframes, o.loop_query_keyframes)
         ids = [k for k in range(0, max(0, first_recent)) if path_j - self._keyframes[k].path_length >= o.loop_min_travel]
@@ -1059,7 +1226,8 @@ class GraphSlam:
         query_parts = []
         for k in q_ids:
             kf = self._keyframes[k]
-            query_parts.append(cur.between(self._graph.nodes[k]).transform_points(kf.points.astype(np.float64)))
+            near = kf.points[np.hypot(kf.points[:, 0], kf.points[:, 1]) <= o.loop_max_range]
+            query_parts.append(cur.between(self._graph.nodes[k]).transform_points(near.astype(np.float64)))
         query_full = np.vstack(query_parts) if query_parts else np.zeros((0, 2))
         query = _voxel(query_full, o.loop_query_spacing)
         urgent = False
@@ -1078,6 +1246,7 @@ class GraphSlam:
             else:
                 self._stats.loop_rejected[result.reason] = self._stats.loop_rejected.get(result.reason, 0) + 1
         if urgent:
+            self._pending_urgent = True
             self.optimize()
         else:
             self._maybe_optimize(j)
@@ -1085,6 +1254,28 @@ class GraphSlam:
     def _maybe_optimize(self, j: int) -> None:
         if self._pending and j - self._last_optimized_keyframe >= self.options.optimize_every:
             self.optimize()
+
+    def _visible(self, ids, map_T_frame: Pose2, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which ``points`` (in ``frame``) keyframes ``ids`` could have seen: along a beam
+        with a return, not farther than that return (plus ``max_correspondence_distance``).
+        A point behind a wall, beyond the range or outside the field of view of all of them
+        says nothing about a match against their surfaces."""
+        seen = np.zeros(len(points), dtype=bool)
+        tol = self.options.max_correspondence_distance
+        for k in ids:
+            kf = self._keyframes[k]
+            amin, inc, rmin, rmax = kf.scan_geometry
+            frame_T_laser = map_T_frame.between(self._graph.nodes[k]) @ self.base_T_laser
+            p = frame_T_laser.inverse().transform_points(points)
+            rho = np.hypot(p[:, 0], p[:, 1])
+            beam = np.rint((np.arctan2(p[:, 1], p[:, 0]) - amin) / inc).astype(np.int64)
+            inside = (beam >= 0) & (beam < len(kf.ranges))
+            r = np.full(len(points), np.nan, dtype=np.float32)
+            r[inside] = kf.ranges[beam[inside]]
+            with np.errstate(invalid="ignore"):
+                hit = (r > rmin) & (r < rmax)
+                seen |= hit & (rho <= r + tol)
+        return seen
 
     def _verify(self, i: int, j: int, query: NDArray[np.float64], map_T_j: Pose2,
                 window_xy: float, window_theta: float) -> LoopClosure:
@@ -1100,7 +1291,7 @@ class GraphSlam:
         if cached is not None:
             cloud, fieldgrids = cached[1], cached[2]
         else:
-            cloud = self._cloud(range(max(0, i - h), min(n, i + h + 1)), frame=map_T_i)
+            cloud = self._cloud(range(max(0, i - h), min(n, i + h + 1)), frame=map_T_i, max_range=o.loop_max_range)
             fieldgrids = self._search_field(cloud, margin=0.5) if len(cloud) >= o.loop_min_inliers else None
         self._field_cache[i] = (self._opt_version, cloud, fieldgrids)
         while len(self._field_cache) > _FIELD_CACHE:
@@ -1108,13 +1299,30 @@ class GraphSlam:
         if len(cloud) < o.loop_min_inliers or len(query) < o.loop_min_inliers:
             return LoopClosure(i, j, None, False, "too_few_points")
         guess = map_T_i.between(map_T_j)  # i_T_j from the current estimate
-        score, seed = self._correlative(cloud, fieldgrids, query, guess, window_xy, window_theta, o.loop_min_score)
+        # the scores count against the query points that the candidate's scans could have seen:
+        # the B&B bound is the least total a passing match can have
+        # (a higher bound first prunes far more; the optimum above it is the optimum overall)
+        floor = o.loop_min_score * o.loop_min_visible_fraction
+        raw, seed = self._correlative(cloud, fieldgrids, query, guess, window_xy, window_theta,
+                                      max(floor, 0.5 * o.loop_min_score))
+        if seed is None and floor < 0.5 * o.loop_min_score:
+            raw, seed = self._correlative(cloud, fieldgrids, query, guess, window_xy, window_theta, floor)
         if seed is None:
-            return LoopClosure(i, j, None, False, "score", score=score)
-        fit = self._refine(cloud, query, seed, None)
+            return LoopClosure(i, j, None, False, "score", score=raw)
+        ids = range(max(0, i - h), min(n, i + h + 1))
+        seen = self._visible(ids, map_T_i, seed.transform_points(query))
+        visible = int(np.count_nonzero(seen))
+        if visible < max(o.loop_min_inliers, o.loop_min_visible_fraction * len(query)):
+            return LoopClosure(i, j, seed, False, "overlap", score=raw)
+        score = raw * len(query) / visible
+        if score < o.loop_min_score:
+            return LoopClosure(i, j, seed, False, "score", score=score)
+        # the refinement uses the visible points only: the others have no true counterpart
+        # in the candidate's surfaces, only wrong ones within the correspondence distance
+        fit = self._refine(cloud, query[seen], seed, None)
         if fit is None:
             return LoopClosure(i, j, None, False, "inliers", score=score)
-        if fit.fit < o.loop_min_inlier_fraction or fit.inliers < o.loop_min_inliers:
+        if fit.inliers < o.loop_min_inlier_fraction * visible or fit.inliers < o.loop_min_inliers:
             return LoopClosure(i, j, fit.pose, False, "inliers", score=score, fit=fit.fit)
         if fit.pose.distance_to(seed) > o.loop_max_refine_shift or abs(wrap_angle(fit.pose.theta - seed.theta)) > o.loop_max_refine_turn:
             return LoopClosure(i, j, fit.pose, False, "unstable", score=score, fit=fit.fit)

@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from seeknav.errors import SeeknavError
 from seeknav.geometry import Pose2, wrap_angle
 
-__all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "to_gtsam", "chi2", "edge_errors", "RobustKernel"]
+__all__ = ["PoseGraph", "Edge", "OptimizationResult", "optimize", "to_gtsam", "chi2", "edge_chi2", "edge_errors", "RobustKernel"]
 
 RobustKernel = Literal["none", "huber", "cauchy", "dcs", "geman-mcclure", "gnc"]
 
@@ -90,10 +90,10 @@ def edge_errors(graph: PoseGraph, poses: dict[int, Pose2]) -> NDArray[np.float64
         return np.zeros((0, 3))
     ids = sorted(poses)
     index = {k: n for n, k in enumerate(ids)}
-    x = np.array([poses[k].as_array() for k in ids])
+    x = np.array([(p.x, p.y, p.theta) for p in (poses[k] for k in ids)])
     i = np.array([index[e.i] for e in graph.edges])
     j = np.array([index[e.j] for e in graph.edges])
-    m = np.array([e.measurement.as_array() for e in graph.edges])
+    m = np.array([(e.measurement.x, e.measurement.y, e.measurement.theta) for e in graph.edges])
     # x_i^-1 x_j, then measurement^-1 of it, vectorized over the edges
     c, s = np.cos(x[i, 2]), np.sin(x[i, 2])
     dx, dy = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]
@@ -103,13 +103,19 @@ def edge_errors(graph: PoseGraph, poses: dict[int, Pose2]) -> NDArray[np.float64
     return np.column_stack((cm * ex + sm * ey, -sm * ex + cm * ey, wrap_angle(rt - m[:, 2])))
 
 
-def chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> float:
-    """The sum over edges of ``e^T Omega e``: the objective a pose-graph optimizer minimizes
-    (without robust kernels), comparable across optimizers."""
+def edge_chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> NDArray[np.float64]:
+    """``(E,)``: each edge's ``e^T Omega e`` (its squared Mahalanobis residual) at ``poses``
+    (the graph's nodes by default)."""
     poses = graph.nodes if poses is None else poses
     e = edge_errors(graph, poses)
     info = np.stack([edge.information for edge in graph.edges]) if graph.edges else np.zeros((0, 3, 3))
-    return float(np.einsum("ki,kij,kj->", e, info, e))
+    return np.einsum("ki,kij,kj->k", e, info, e)
+
+
+def chi2(graph: PoseGraph, poses: dict[int, Pose2] | None = None) -> float:
+    """The sum over edges of ``e^T Omega e``: the objective a pose-graph optimizer minimizes
+    (without robust kernels), comparable across optimizers."""
+    return float(edge_chi2(graph, poses).sum())
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,6 +129,9 @@ class OptimizationResult:
     iterations: int
     seconds: float
     robust: str
+    outliers: tuple[int, ...] = ()
+    """Indices (into ``graph.edges``) of the edges ``gnc`` weighted below one half (left out
+    of the solution); empty for the other kernels."""
 
 
 def _kernel(name: str, width: float):  # -> gtsam mEstimator
@@ -146,10 +155,12 @@ def to_gtsam(
     robust: RobustKernel = "none",
     kernel_width: float = 1.0,
     robust_odometry: bool = False,
+    skip_edges: frozenset[int] | set[int] = frozenset(),
 ) -> tuple["gtsam.NonlinearFactorGraph", "gtsam.Values", list[int]]:
     """The graph as GTSAM factors (a tight prior on the first node, one ``BetweenFactorPose2``
-    per edge, robust where asked), initial values, and the indices of the factors known to be
-    inliers (the prior and, unless ``robust_odometry``, the odometry edges)."""
+    per edge, robust where asked; the edges whose indices are in ``skip_edges`` left out),
+    initial values, and the indices of the factors known to be inliers (the prior and, unless
+    ``robust_odometry``, the odometry edges). Factor ``1 + n`` is the ``n``-th edge kept."""
     import gtsam
 
     missing = {e.i for e in graph.edges} | {e.j for e in graph.edges}
@@ -165,7 +176,9 @@ def to_gtsam(
     factors.add(gtsam.PriorFactorPose2(first, gtsam.Pose2(p0.x, p0.y, p0.theta),
                                        gtsam.noiseModel.Diagonal.Sigmas(np.array([1e-6, 1e-6, 1e-8]))))
     known_inliers = [0]  # the prior
-    for e in graph.edges:
+    for n, e in enumerate(graph.edges):
+        if n in skip_edges:
+            continue
         # g2o orders the information as (x, y, theta), as gtsam.Pose2's tangent space does
         noise = gtsam.noiseModel.Gaussian.Information(e.information)
         if e.j == e.i + 1 and not robust_odometry:
@@ -185,6 +198,8 @@ def optimize(
     max_iterations: int = 100,
     relative_tolerance: float = 1e-6,
     robust_odometry: bool = False,
+    gnc_step: float = 1.4,
+    skip_edges: frozenset[int] | set[int] = frozenset(),
 ) -> OptimizationResult:
     """Optimize a pose graph with GTSAM's Levenberg-Marquardt.
 
@@ -202,13 +217,20 @@ def optimize(
         Levenberg-Marquardt stopping rules.
     robust_odometry
         Also put the kernel on consecutive (odometry) edges.
+    gnc_step
+        ``gnc``: the factor by which the surrogate cost's control parameter moves towards the
+        robust cost at each outer iteration (GTSAM's ``muStep``, 1.4 by default); a larger one
+        takes fewer outer iterations (each a Levenberg-Marquardt solve).
+    skip_edges
+        Indices of edges (into ``graph.edges``) to leave out, e.g. the ``outliers`` of an
+        earlier ``gnc`` run; they still count in ``initial_chi2`` and ``final_chi2``.
     """
     try:
         import gtsam
     except ImportError:  # pragma: no cover - exercised only without the extra
         raise SeeknavError("pose-graph optimization needs GTSAM: pip install 'seeknav[slam]'") from None
     factors, values, known_inliers = to_gtsam(graph, robust=robust, kernel_width=kernel_width,
-                                              robust_odometry=robust_odometry)
+                                              robust_odometry=robust_odometry, skip_edges=skip_edges)
     params = gtsam.LevenbergMarquardtParams()
     params.setMaxIterations(int(max_iterations))
     params.setRelativeErrorTol(relative_tolerance)
@@ -217,13 +239,18 @@ def optimize(
     if robust == "gnc":
         gnc = gtsam.GncLMParams(params)
         gnc.setKnownInliers(known_inliers)
+        gnc.setLambdaStep(float(gnc_step))
         optimizer = gtsam.GncLMOptimizer(factors, values, gnc)
         solution = optimizer.optimize()
         iterations = 0  # GNC does not report its inner iterations
+        kept = [n for n in range(len(graph.edges)) if n not in skip_edges]
+        weights = np.asarray(optimizer.getWeights(), dtype=float)[1:]  # factor 0 is the prior
+        outliers = tuple(kept[f] for f in np.flatnonzero(weights < 0.5))
     else:
         optimizer = gtsam.LevenbergMarquardtOptimizer(factors, values, params)
         solution = optimizer.optimize()
         iterations = int(optimizer.iterations())
+        outliers = ()
     seconds = time.perf_counter() - started
     poses = {}
     for k in graph.nodes:
@@ -233,4 +260,4 @@ def optimize(
     if not math.isfinite(final):
         raise SeeknavError("pose-graph optimization diverged (non-finite error)")
     return OptimizationResult(poses=poses, initial_chi2=initial, final_chi2=final,
-                              iterations=iterations, seconds=seconds, robust=robust)
+                              iterations=iterations, seconds=seconds, robust=robust, outliers=outliers)

@@ -331,11 +331,15 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
         ad = astep
         refinement = 0
         rounds = 0
+        back = -1  # the move that would undo the last one (its pose scored below ``cur``)
         while refinement < iterations and rounds < 200:
             rounds += 1
             bx, by, bt = px, py, pth
             best = cur
+            chosen = -1
             for move in range(6):
+                if move == back:
+                    continue
                 cx, cy, ct = px, py, pth
                 if move == 0:
                     cx += ld
@@ -355,13 +359,16 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
                 if sc > best:
                     best = sc
                     bx, by, bt = cx, cy, ct
+                    chosen = move
             if best > cur:
                 px, py, pth = bx, by, bt
                 cur = best
+                back = chosen ^ 1  # moves come in opposite pairs (0, 1), (2, 3), (4, 5)
             else:
                 ld *= 0.5
                 ad *= 0.5
                 refinement += 1
+                back = -1
         _, hits = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, px, py, pth, mount, xs, ys,
                             ux, uy, free_delta, kr, inv2s_ll, ll_miss)
         if hits < min_hits:
