@@ -14,7 +14,8 @@ no path joins them are drawn again). Planners, on one thread:
   is ``length * (c_a + c_b) / 2``: with cost 1 on free cells, the path length.
 
 Reports median times, the ratios, and the path costs. Writes ``benchmarks/results/planning.json``
-and prints a Markdown table row. Needs ``pip install -e .[bench]`` (scikit-image).
+and ``planning.md`` (the Markdown table, with the machine) and prints the table. Needs
+``pip install -e .[bench]`` (scikit-image).
 
 Usage::
 
@@ -36,6 +37,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from common import RESULTS_DIR, machine, write_result  # noqa: E402
+from seeknav.io.atomic import write_text_atomic  # noqa: E402
 from seeknav.planning.grid_search import astar_grid  # noqa: E402
 
 RESULTS = RESULTS_DIR / "planning.json"
@@ -110,6 +112,42 @@ def timed(fn, *args, repeats: int) -> tuple[list[float], object]:
     return times, out
 
 
+def markdown(result: dict) -> str:
+    """The benchmark's Markdown table: median times, speed-ups, path costs, the machine."""
+    m = result["machine"]
+    rows = result["per_grid"]
+    ratio = statistics.mean(r["seeknav_cost"] / r["mcp_cost"] for r in rows)
+    py = result["heapq_astar_ms_median"]
+    py_ms = "n/a" if py is None else f"{py:.0f}"
+    sp = "n/a" if result["speedup_over_heapq"] is None else f"{result['speedup_over_heapq']:.1f}x"
+    py_rows = [r for r in rows if r["heapq_cost"] is not None]
+    n_py = len(py_rows)
+    py_ratio = f"{statistics.mean(r['heapq_cost'] / r['mcp_cost'] for r in py_rows):.4f}" if py_rows else "n/a"
+    met = "yes" if result["seeknav_astar_ms_median"] <= result["target_ms"] else "no"
+    lines = [
+        f"# A* on random {result['grid'][0]} x {result['grid'][1]} grids",
+        "",
+        (f"Machine: {m['platform']}, {m['cpu']}, one thread. Seed {result['seed']}; {result['grids']} grids "
+         f"(about a third of the area in random rectangles), start {tuple(result['start'])}, goal "
+         f"{tuple(result['goal'])}; seeknav and MCP {result['repeats']} runs per grid, the plain Python A* one run "
+         f"on {n_py} grids. Medians over all runs. seeknav and the heapq A* never cut a corner with a diagonal "
+         "(both side cells must be free), so their costs are equal; MCP lets diagonals cut corners, so its "
+         "costs can be lower."),
+        "",
+        "| planner | median ms | speed-up of seeknav | path cost / MCP's |",
+        "|---|---|---|---|",
+        (f"| seeknav A* (numba, octile heuristic, binary heap) | {result['seeknav_astar_ms_median']:.1f} | 1.0x | "
+         f"{ratio:.4f} |"),
+        f"| heapq A* (plain Python, same rules) | {py_ms} | {sp} | {py_ratio} |",
+        (f"| scikit-image MCP_Geometric (corner cutting) | {result['skimage_mcp_ms_median']:.0f} | "
+         f"{result['speedup_over_mcp']:.1f}x | 1.0000 |"),
+        "",
+        (f"Target: seeknav median <= {result['target_ms']:.0f} ms: {met} "
+         f"({result['seeknav_astar_ms_median']:.1f} ms)."),
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
@@ -169,14 +207,10 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
     }
     write_result(args.out, result)
-    print("| planner (1000x1000, 1 thread) | median ms | heapq A* (plain Python) | skimage MCP | speed-up vs heapq / MCP | cost vs MCP |")
-    print("|---|---|---|---|---|---|")
-    ratio = statistics.mean(r["seeknav_cost"] / r["mcp_cost"] for r in rows)
-    py_ms = f"{1e3 * med['heapq']:.0f}" if "heapq" in med else "n/a"
-    sp = f"{result['speedup_over_heapq']:.1f}x" if result["speedup_over_heapq"] else "n/a"
-    print(f"| seeknav A* (numba, no corner cutting) | {1e3 * med['seeknav']:.1f} | {py_ms} | {1e3 * med['mcp']:.0f} "
-          f"| {sp} / {result['speedup_over_mcp']:.1f}x | {ratio:.4f} |")
-    print(f"wrote {args.out}", file=sys.stderr)
+    md = markdown(result)
+    write_text_atomic(args.out.with_suffix(".md"), md)
+    print(md, end="")
+    print(f"wrote {args.out} and {args.out.with_suffix('.md')}", file=sys.stderr)
     return 0
 
 

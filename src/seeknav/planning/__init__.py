@@ -17,7 +17,7 @@ from seeknav.planning.errors import (
     StartOutsideMap,
     UnknownPlanner,
 )
-from seeknav.planning.follower import PurePursuitParams, RegulatedPurePursuit, VelocityCommand
+from seeknav.planning.follower import PurePursuitParams, RegulatedPurePursuit, StepLimits, VelocityCommand
 from seeknav.planning.frontier import ExplorationParams, Frontier, FrontierExplorer, find_frontiers
 from seeknav.planning.grid_search import GridPath, astar_grid, cost_to_go, dijkstra_grid
 from seeknav.planning.navigator import NavEvent, Navigator, NavigatorParams, NavTick
@@ -29,7 +29,7 @@ __all__ = [
     "EmptyMap", "UnknownPlanner",
     "GridPath", "astar_grid", "dijkstra_grid", "cost_to_go",
     "PlannedPath", "PLANNERS", "make_planner", "register_planner", "smooth_path",
-    "RegulatedPurePursuit", "PurePursuitParams", "VelocityCommand",
+    "RegulatedPurePursuit", "PurePursuitParams", "StepLimits", "VelocityCommand",
     "Spin", "BackUp", "Wait", "RECOVERIES", "make_behavior",
     "Navigator", "NavigatorParams", "NavTick", "NavEvent",
     "Frontier", "find_frontiers", "FrontierExplorer", "ExplorationParams",
