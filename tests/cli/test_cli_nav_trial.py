@@ -68,12 +68,15 @@ def run(args, capsys):
     return code, out, err
 
 
-@pytest.mark.parametrize("localization", ["odometry", "laser-odometry", "slam"])
-def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localization):
+@pytest.mark.parametrize(("localization", "slam_method"),
+                         [("odometry", None), ("laser-odometry", None), ("slam", None), ("slam", "gmapping")])
+def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localization, slam_method):
     out = tmp_path / "out"
     map_yaml = write_room_map(tmp_path)
+    method = [] if slam_method is None else ["--slam-method", slam_method]
     code, stdout, _ = run(["--scenario", write_room(tmp_path), "--map", map_yaml, "--trials", 1,
-                           "--goal-timeout", 40, "--localization", localization, "--out", out, "--json"], capsys)
+                           "--goal-timeout", 40, "--localization", localization, *method, "--out", out, "--json"],
+                          capsys)
     assert code == 0
     report = json.loads(stdout)
     assert report == json.loads((out / "nav_trial.json").read_text())
@@ -90,6 +93,10 @@ def test_short_run_writes_the_report_table_and_picture(tmp_path, capsys, localiz
     assert trial["localization"]["method"] == localization
     if localization == "slam":
         assert trial["localization"]["scans"] > 10 and trial["localization"]["final_error_m"] < 0.1
+        assert report["slam_method"] == trial["localization"]["slam_method"] == (slam_method or "graph")
+    if slam_method == "gmapping":  # the particle filter ran: a step per 0.5 m or 0.25 rad
+        assert trial["localization"]["particles"] == 30 and trial["localization"]["filter_steps"] >= 4
+        assert "(slam (gmapping))" in (out / "nav_trial.md").read_text().splitlines()[0]
     table = (out / "nav_trial.md").read_text()
     row = [line for line in table.splitlines() if line.startswith("| 1 |")]
     assert row and row[0].count(" s |") == 2
@@ -143,9 +150,53 @@ def test_a_bad_goal_in_the_scenario_file_exits_2_with_one_line(tmp_path, capsys,
     assert not out.exists()  # nothing written
 
 
+def test_a_slam_method_without_slam_localization_exits_2_with_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, _, err = run(["--scenario", write_room(tmp_path), "--localization", "odometry", "--slam-method", "gmapping",
+                        "--out", out], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "--slam-method" in lines[0] and "needs --localization slam" in lines[0], err
+    assert not out.exists()
+
+
 def test_an_empty_map_exits_2_with_one_line(tmp_path, capsys):
     code, _, err = run(["--scenario", write_room(tmp_path), "--map", write_room_map(tmp_path, empty=True),
                         "--trials", 1, "--out", tmp_path / "out"], capsys)
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "empty.yaml" in lines[0] and "map is empty" in lines[0], err
+
+
+def test_the_particle_filter_localizer_takes_a_wheel_slip_out_of_the_odometry_it_filters(tmp_path):
+    """Against glass the wheels turn while the body stands: the particle filter's estimate follows
+    the wheels between its filter steps, so the navigator's scan check (not the wheel-slip check)
+    watches it, and on a stuck event the slip is taken out of the odometry the filter is given."""
+    from seeknav.cli.nav_trial import _make_localizer, _watch_slip
+    from seeknav.geometry import Pose2
+    from seeknav.planning import Costmap, Navigator
+    from seeknav.planning.navigator import ScanMotionCheck
+    from seeknav.sim.scenario import load_scenario
+    from seeknav.sim.simulator import Simulation
+
+    scenario = load_scenario(write_room(tmp_path))
+    sim = Simulation(scenario, seed=0)
+    start = scenario.robot.start
+
+    def scan_at(pose, stamp):
+        return sim.robot.laser_spec.scan(sim.laser_ranges(pose), stamp=stamp)
+
+    loc = _make_localizer("slam", scenario, slam_method="gmapping", seed=0)
+    nav = Navigator(Costmap(read_map(write_room_map(tmp_path))))
+    _watch_slip(nav, loc)
+    assert isinstance(nav.motion_check, ScanMotionCheck)
+    loc.observe(scan_at(start, 0.0), Pose2())
+    slipped = Pose2(0.3, 0.0, 0.0)  # the wheels say 30 cm; the body did not move
+    assert math.dist(loc.pose(slipped).translation, (start @ slipped).translation) < 1e-9
+    loc.stuck(start, slipped)
+    assert math.dist(loc.pose(slipped).translation, start.translation) < 1e-9
+    # then the robot really drives 50 cm: the filter step starts from where the robot stood
+    moved = start @ Pose2(0.5, 0.0, 0.0)
+    loc.observe(scan_at(moved, 2.0), slipped @ Pose2(0.5, 0.0, 0.0))
+    assert loc.slam.steps[-1].scan_index == 1  # a filter step, not an odometry carry-over
+    assert math.dist(loc.pose(slipped @ Pose2(0.5, 0.0, 0.0)).translation, moved.translation) < 0.05

@@ -13,6 +13,12 @@ trajectory.png (paths, landmarks, covariance ellipses), map.png (the line map ov
 walls), recognitions/*.png (the matches on each landmark), speech/*.wav (when espeak-ng is
 installed), trace.json (the tick-by-tick trace) and run.mcap (a Foxglove log: scans, poses,
 camera frames with detections, spoken lines).
+
+Ctrl-C stops the mission between two ticks: the pictures, trace.json, run.mcap (closed with
+its index) and report.json (``"status": "interrupted"``, the mission's state, the landmarks
+found and the spoken lines so far) are written as usual and the command exits with 130.
+While the mission runs, report.json says ``"status": "running"``. Every file is replaced
+atomically, so a rerun into the same DIR is safe.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.runs import InterruptibleRun, exit_status
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -106,104 +113,110 @@ def run_landmark_mission(
     truth_path = []
     spoken = 0
     dt = 0.1
-    try:
-        if fox is not None:
-            fox.open()
-            fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser)
-        with progress(max_time, f"demo {scenario.name}", enabled=show_progress) as update:
-            while mission.tick() == "running" and sim.time < max_time:
-                robot.step(dt)
-                truth_path.append(sim.truth.pose())
-                if fox is not None:
-                    stamp, pose, _ = mission.poses[-1]
-                    fox.write_transform("/tf", stamp, "map", "base_link", pose)
-                    for u in speaker.log[spoken:]:
-                        fox.write_log("/speech", u.stamp, u.text)
-                    spoken = len(speaker.log)
-                    seen = mission.sightings.get(mission.target or "")
-                    frame = recorder.last_frame
-                    if frame is not None and seen is not None and seen.stamp == frame.stamp:
-                        det = ImageDetection.from_detection(seen.detection, label=seen.name)
-                        if det is not None:
-                            fox.write_detections("/camera/detections", seen.stamp, [det])
-                update(sim.time)
-        if fox is not None:
-            for u in speaker.log[spoken:]:
-                fox.write_log("/speech", u.stamp, u.text)
-            fox.write_poses("/trajectory/estimate", sim.time, [p for _, p, _ in mission.poses])
-            fox.write_poses("/trajectory/truth", sim.time, truth_path)
-            fox.close()
-    except BaseException:
-        if fox is not None and fox.is_open:
-            fox.abort()
-        raise
-    wall = time.perf_counter() - started
-    if mission.status == "running":
-        mission.status = "failed"
-        mission.trace.append(TraceEvent(sim.time, mission.state, "timeout", f"{max_time:g} s"))
+    with InterruptibleRun(out / "report.json", command="demo") as run:
+        try:
+            if fox is not None:
+                fox.open()
+                fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser)
+            with progress(max_time, f"demo {scenario.name}", enabled=show_progress) as update:
+                while not run.stop_requested and mission.tick() == "running" and sim.time < max_time:
+                    robot.step(dt)
+                    truth_path.append(sim.truth.pose())
+                    if fox is not None:
+                        stamp, pose, _ = mission.poses[-1]
+                        fox.write_transform("/tf", stamp, "map", "base_link", pose)
+                        for u in speaker.log[spoken:]:
+                            fox.write_log("/speech", u.stamp, u.text)
+                        spoken = len(speaker.log)
+                        seen = mission.sightings.get(mission.target or "")
+                        frame = recorder.last_frame
+                        if frame is not None and seen is not None and seen.stamp == frame.stamp:
+                            det = ImageDetection.from_detection(seen.detection, label=seen.name)
+                            if det is not None:
+                                fox.write_detections("/camera/detections", seen.stamp, [det])
+                    update(sim.time)
+            if fox is not None:
+                for u in speaker.log[spoken:]:
+                    fox.write_log("/speech", u.stamp, u.text)
+                fox.write_poses("/trajectory/estimate", sim.time, [p for _, p, _ in mission.poses])
+                fox.write_poses("/trajectory/truth", sim.time, truth_path)
+                fox.close()
+        except BaseException:
+            if fox is not None and fox.is_open:
+                fox.abort()
+            raise
+        wall = time.perf_counter() - started
+        if mission.status == "running" and run.stop_requested:
+            mission.trace.append(TraceEvent(sim.time, mission.state, "interrupted", "SIGINT"))
+        elif mission.status == "running":
+            mission.status = "failed"
+            mission.trace.append(TraceEvent(sim.time, mission.state, "timeout", f"{max_time:g} s"))
 
-    # ---------------------------------------------------------------- report and pictures
-    world = scenario.world
-    found = []
-    for lm in (*mission.ekf.retired, *mission.ekf.landmarks):
-        if lm.label is None:
-            continue
-        true = world.poster(lm.label).center[:2]
-        found.append({
-            "name": lm.label,
-            "role": mission.landmarks[lm.label].role,
-            "estimated": [round(float(v), 4) for v in lm.position],
-            "true": [round(float(v), 4) for v in true],
-            "error_m": round(float(np.linalg.norm(lm.position - true)), 4),
-            "visited": lm.label in mission.visited,
-        })
-    fig = ekf_figure(
-        mission.ekf,
-        estimate=[p for _, p, _ in mission.poses],
-        truth=truth_path,
-        true_landmarks={p.name: p.center[:2] for p in trained},
-        world=world,
-        pose_covariances=[c for _, _, c in mission.poses],
-        pose_ellipses_every=50,
-        title=f"{scenario.name}: landmark mission, seed {run_seed} ({mission.status})",
-    )
-    save_figure(fig, out / "trajectory.png")
-    lines = mission.line_map.segments()
-    save_figure(line_map_figure(lines, world=world, trajectory=[p for _, p, _ in mission.poses],
-                                title=f"line map: {len(lines)} lines over the true walls"), out / "map.png")
-    recog_dir = out / "recognitions"
-    recog_dir.mkdir(exist_ok=True)
-    for name, s in mission.sightings.items():
-        model = mission.landmarks[name].recognizer.model
-        pa, pb = s.detection.matches.points(model.features, s.features)
-        picture = draw_matches(world.poster(name).texture, s.image, pa, pb, outline_b=s.detection.outline)
-        with atomic_path(recog_dir / f"{name}.png") as tmp:
-            cv2.imwrite(str(tmp), picture)
-    report = {
-        "scenario": scenario.name,
-        "seed": run_seed,
-        "method": method,
-        "success": mission.status == "succeeded",
-        "status": mission.status,
-        "landmarks": found,
-        "visited": list(mission.visited),
-        "spoken": [u.as_dict() for u in speaker.log],
-        "path_length_m": round(mission.path_length, 3),
-        "simulated_s": round(sim.time, 3),
-        "wall_time_s": round(wall, 3),
-        "bumps": sim.truth.bumps(),
-        "line_map_lines": len(lines),
-        "outputs": {
-            "trajectory": "trajectory.png",
-            "map": "map.png",
-            "recognitions": sorted(f"recognitions/{n}.png" for n in mission.sightings),
-            "trace": "trace.json",
-            **({"speech": "speech/"} if any(u.wav for u in speaker.log) else {}),
-            **({"mcap": "run.mcap"} if fox is not None else {}),
-        },
-    }
-    write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
-    write_json_atomic(out / "report.json", report)
+        # ---------------------------------------------------------------- report and pictures
+        world = sim.world  # where the landmarks are now (a fault may have moved one)
+        found = []
+        for lm in mission.latest_estimates().values():  # a moved landmark was mapped again
+            true = world.poster(lm.label).center[:2]
+            found.append({
+                "name": lm.label,
+                "role": mission.landmarks[lm.label].role,
+                "estimated": [round(float(v), 4) for v in lm.position],
+                "true": [round(float(v), 4) for v in true],
+                "error_m": round(float(np.linalg.norm(lm.position - true)), 4),
+                "visited": lm.label in mission.visited,
+            })
+        fig = ekf_figure(
+            mission.ekf,
+            estimate=[p for _, p, _ in mission.poses],
+            truth=truth_path,
+            true_landmarks={p.name: p.center[:2] for p in trained},
+            world=world,
+            pose_covariances=[c for _, _, c in mission.poses],
+            pose_ellipses_every=50,
+            title=f"{scenario.name}: landmark mission, seed {run_seed} ({mission.status})",
+        )
+        save_figure(fig, out / "trajectory.png")
+        lines = mission.line_map.segments()
+        save_figure(line_map_figure(lines, world=world, trajectory=[p for _, p, _ in mission.poses],
+                                    title=f"line map: {len(lines)} lines over the true walls"), out / "map.png")
+        recog_dir = out / "recognitions"
+        recog_dir.mkdir(exist_ok=True)
+        for name, s in mission.sightings.items():
+            model = mission.landmarks[name].recognizer.model
+            pa, pb = s.detection.matches.points(model.features, s.features)
+            picture = draw_matches(world.poster(name).texture, s.image, pa, pb, outline_b=s.detection.outline)
+            with atomic_path(recog_dir / f"{name}.png") as tmp:
+                cv2.imwrite(str(tmp), picture)
+        report = {
+            "scenario": scenario.name,
+            "seed": run_seed,
+            "method": method,
+            "success": mission.status == "succeeded",
+            "status": mission.status,
+            "mission_state": mission.state,
+            "landmarks": found,
+            "visited": list(mission.visited),
+            "spoken": [u.as_dict() for u in speaker.log],
+            "path_length_m": round(mission.path_length, 3),
+            "simulated_s": round(sim.time, 3),
+            "wall_time_s": round(wall, 3),
+            "bumps": sim.truth.bumps(),
+            "line_map_lines": len(lines),
+            "outputs": {
+                "trajectory": "trajectory.png",
+                "map": "map.png",
+                "recognitions": sorted(f"recognitions/{n}.png" for n in mission.sightings),
+                "trace": "trace.json",
+                **({"speech": "speech/"} if any(u.wav for u in speaker.log) else {}),
+                **({"mcap": "run.mcap"} if fox is not None else {}),
+            },
+        }
+        if mission.status == "running":  # interrupted: the mission neither succeeded nor failed
+            del report["status"]
+        run.finish(report, done={"simulated_s": report["simulated_s"], "visited": report["visited"],
+                                 "mission_state": mission.state, "trace_events": len(mission.trace)})
+        write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
+        write_json_atomic(out / "report.json", report)
     return report
 
 
@@ -244,11 +257,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(report)
     else:
+        outcome = "interrupted" if report["status"] == "interrupted" else \
+            "success" if report["success"] else "failed"
         print(f"seeknav demo: {report['scenario']} (seed {report['seed']}): "
-              f"{'success' if report['success'] else 'failed'} after {report['simulated_s']:.1f} s simulated "
+              f"{outcome} after {report['simulated_s']:.1f} s simulated "
               f"({report['wall_time_s']:.1f} s wall), {report['path_length_m']:.2f} m walked")
         for lm in report["landmarks"]:
             print(f"  {lm['name']:<4} ({lm['role']}): estimated {lm['estimated']}, true {lm['true']}, "
                   f"error {100 * lm['error_m']:.1f} cm")
         print(f"  pictures: {args.out}/trajectory.png, map.png, recognitions/; report: {args.out}/report.json")
-    return 0 if report["success"] else 1
+    return exit_status(report, 0 if report["success"] else 1)

@@ -18,13 +18,19 @@ pose, and the exploration and each trial are fresh runs of it):
 - ``laser-odometry``: PLICP scan-to-scan matching (Censi 2008,
   :class:`seeknav.laser.odometry.LaserOdometry`) with the wheel increment as each match's
   initial guess; wheel slip against glass shows as a scan that does not move.
-- ``slam``: pose-graph grid SLAM (:class:`seeknav.slam.graph_slam.GraphSlam`, scan-to-submap
-  matching and loop closure) from the start of each run; the robot localizes against the map
-  it builds as it goes, while the planner uses the map made first.
+- ``slam``: grid SLAM from the start of each run; the robot localizes against the map it
+  builds as it goes, while the planner uses the map made first. ``--slam-method`` picks it, as
+  ``seeknav slam --method`` does: ``graph`` (the default), pose-graph SLAM
+  (:class:`seeknav.slam.graph_slam.GraphSlam`, scan-to-submap matching and loop closure), or
+  ``gmapping``, the Rao-Blackwellized particle filter (:class:`seeknav.slam.rbpf.RbpfSlam`,
+  seeded from the run's seed).
 
 With the laser methods the estimate stands still while the robot presses against glass, so the
 navigator's stuck check compares the wheel odometry with the estimate instead: wheels that
-turn while the body does not mark the costmap ahead and start a recovery.
+turn while the body does not mark the costmap ahead and start a recovery. The particle filter
+is the exception: it filters only every 0.5 m or 0.25 rad of odometry and its estimate follows
+the wheels in between, so it keeps the navigator's scan check (as ``odometry`` does), and on a
+stuck event the slip is taken out of the odometry it is given.
 
 Bad input (the start or a goal outside the world, inside an obstacle or closer than the robot
 radius to one; an empty ``--map`` or a goal outside it) exits with code 2 and one line naming
@@ -46,6 +52,12 @@ Writes ``DIR/nav_trial.json`` (per trial, per goal: reached, time_s, reason when
   tick), ``/trial_K/estimate`` and ``/trial_K/ground_truth`` (the estimated and the true path);
 - ``DIR/map_bag/``, a ROS 2 bag (sqlite3): ``/map`` (``nav_msgs/OccupancyGrid``) and
   ``/trial_K/trajectory`` (``nav_msgs/Path``, the localization's poses with their stamps).
+
+Ctrl-C stops the exploration or the trial in progress between two ticks: the map so far, the
+trials so far (a trial cut short keeps the goals finished before) and every file above are
+written, ``nav_trial.json`` says ``"status": "interrupted"`` (``"running"`` while the command
+runs, ``"completed"`` after) and the command exits with 130. Files are replaced atomically, so
+a rerun into the same DIR is safe.
 """
 
 from __future__ import annotations
@@ -59,8 +71,10 @@ from typing import Any
 import numpy as np
 
 from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.runs import InterruptibleRun, exit_status, stop_requested
 
 LOCALIZATIONS = ("odometry", "laser-odometry", "slam")
+SLAM_METHODS = ("graph", "gmapping")  # the names of ``seeknav slam --method``
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -74,6 +88,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=int, default=3, help="number of trials (default: 3)")
     p.add_argument("--localization", choices=LOCALIZATIONS, default="odometry",
                    help="how the robot knows where it is (default: odometry)")
+    p.add_argument("--slam-method", choices=SLAM_METHODS, default=None,
+                   help="with --localization slam: pose-graph SLAM (graph, the default) or the particle "
+                        "filter (gmapping)")
     p.add_argument("--map", type=Path, default=None, metavar="YAML",
                    help="use this map_server map instead of exploring first")
     p.add_argument("--planner", default="astar", help="global planner: astar or dijkstra (default: astar)")
@@ -102,6 +119,7 @@ class _ScanLocalizer:
     """
 
     name = "scan"
+    follows_wheels = False  # True where the estimate moves with the wheel odometry between scans
 
     def __init__(self, start: Any) -> None:
         self.start = start  # map_T_base at the start = map_T_odom (the wheel odometry starts at identity)
@@ -153,20 +171,54 @@ class _LaserOdometryLocalizer(_ScanLocalizer):
 
 
 class _SlamLocalizer(_ScanLocalizer):
-    """Grid SLAM from the start of the run (:class:`seeknav.slam.graph_slam.GraphSlam`, a
-    :class:`~seeknav.slam.scan_slam.ScanSlam`). Its ``map`` frame is the odometry frame at the
-    first scan, so it is given ``start @ odom_T_base``: its map frame is the scenario's."""
+    """Grid SLAM from the start of the run, a :class:`~seeknav.slam.scan_slam.ScanSlam` chosen by
+    ``method`` (:data:`SLAM_METHODS`: :class:`seeknav.slam.graph_slam.GraphSlam` or
+    :class:`seeknav.slam.rbpf.RbpfSlam`, seeded with ``seed``). Its ``map`` frame is the odometry
+    frame at the first scan, so it is given ``start @ odom_T_base``: its map frame is the
+    scenario's."""
 
     name = "slam"
 
-    def __init__(self, start: Any, *, base_T_laser: Any) -> None:
-        from seeknav.slam.graph_slam import GraphSlam
+    def __init__(self, start: Any, *, base_T_laser: Any, method: str = "graph", seed: int = 0) -> None:
+        # seeknav slam's factory: the one place a method name becomes a SLAM
+        from seeknav.cli.slam import _make_slam
 
         super().__init__(start)
-        self.slam = GraphSlam(base_T_laser)
+        self.method = method
+        self.slam = _make_slam(method, base_T_laser, seed=seed, loop_closure=True)
 
     def _estimate(self, scan: Any, odom_T_base: Any) -> Any:
         return self.slam.update(scan, self.start @ odom_T_base)
+
+
+class _ParticleSlamLocalizer(_SlamLocalizer):
+    """The particle filter (``gmapping``) as a localizer. It filters only every ``linear_update``
+    metres or ``angular_update`` radians of odometry; between its steps the estimate is the last
+    step's pose moved by the wheel odometry, so it moves while the wheels slip against glass. The
+    navigator's scan check then finds the robot stuck (as for ``odometry``), and the slip is taken
+    out of the odometry the filter is given (the translation since the robot got stuck, as
+    :class:`~seeknav.planning.drive.OdometryLocalizer` does): its next step starts where the robot
+    is, not where the wheels say."""
+
+    follows_wheels = True
+
+    def __init__(self, start: Any, *, base_T_laser: Any, seed: int = 0) -> None:
+        from seeknav.geometry import Pose2
+        from seeknav.planning.drive import OdometryLocalizer
+
+        super().__init__(start, base_T_laser=base_T_laser, method="gmapping", seed=seed)
+        self._wheels = OdometryLocalizer(Pose2.identity())  # wheel odometry without the slips
+
+    def observe(self, scan: Any, odom_T_base: Any) -> None:
+        super().observe(scan, self._wheels.pose(odom_T_base))
+
+    def pose(self, odom_T_base: Any) -> Any:
+        return super().pose(self._wheels.pose(odom_T_base))
+
+    def stuck(self, then: Any, odom_T_base: Any) -> None:
+        """Stuck since the estimate was ``then``: the wheels' translation since then did not happen."""
+        map_T_odom = self.pose(odom_T_base) @ self._wheels.pose(odom_T_base).inverse()
+        self._wheels.stuck(map_T_odom.inverse() @ then, odom_T_base)
 
 
 class _WheelSlipCheck:
@@ -228,13 +280,17 @@ class _WheelSlipCheck:
 
 
 def _watch_slip(navigator: Any, localizer: Any) -> None:
-    """Give ``navigator`` the stuck check that suits ``localizer``."""
-    if isinstance(localizer, _ScanLocalizer):
+    """Give ``navigator`` the stuck check that suits ``localizer``: the wheel-slip check for a
+    laser localizer whose estimate stands still while the wheels slip; the navigator's own scan
+    check where the estimate moves with the wheels (odometry, and the particle filter between its
+    filter steps, which come only every ``linear_update`` metres of odometry)."""
+    if isinstance(localizer, _ScanLocalizer) and not localizer.follows_wheels:
         navigator.motion_check = _WheelSlipCheck(localizer)
 
 
-def _make_localizer(kind: str, scenario: Any) -> Any:
-    """The localizer named ``kind`` (one of :data:`LOCALIZATIONS`) for a fresh run of ``scenario``."""
+def _make_localizer(kind: str, scenario: Any, *, slam_method: str = "graph", seed: int = 0) -> Any:
+    """The localizer named ``kind`` (one of :data:`LOCALIZATIONS`) for a fresh run of ``scenario``;
+    ``slam`` runs ``slam_method`` (one of :data:`SLAM_METHODS`) seeded with ``seed``."""
     from seeknav.planning.drive import OdometryLocalizer
 
     start = scenario.robot.start
@@ -244,7 +300,9 @@ def _make_localizer(kind: str, scenario: Any) -> Any:
     if kind == "laser-odometry":
         return _LaserOdometryLocalizer(start, base_T_laser=mount)
     if kind == "slam":
-        return _SlamLocalizer(start, base_T_laser=mount)
+        if slam_method == "gmapping":
+            return _ParticleSlamLocalizer(start, base_T_laser=mount, seed=seed)
+        return _SlamLocalizer(start, base_T_laser=mount, method=slam_method, seed=seed)
     raise ValueError(f"unknown localization {kind!r} (known: {', '.join(LOCALIZATIONS)})")
 
 
@@ -257,6 +315,9 @@ def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: f
     dt = sim.scenario.robot.laser.spec.scan_time
     seen = len(navigator.stuck_events)
     while sim.time < until - 1e-9:
+        if stop_requested():  # Ctrl-C: stop between two ticks; the command writes what is done
+            robot.stop()
+            return "interrupted"
         od = robot.odometry()
         scan = robot.latest_scan()
         if scan is not None:
@@ -302,15 +363,16 @@ def reachable_free_space(grid: Any, world: Any, start_xy: tuple[float, float]) -
 
 
 def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, planner: str,
-            show_progress: bool | None = None, localization: str = "odometry") -> dict[str, Any]:
+            show_progress: bool | None = None, localization: str = "odometry",
+            slam_method: str = "graph") -> dict[str, Any]:
     """Explore ``scenario`` from its start, mapping with the poses of ``localization``
-    (one of :data:`LOCALIZATIONS`); the map and what it covered."""
+    (one of :data:`LOCALIZATIONS`; ``slam`` by ``slam_method``); the map and what it covered."""
     from seeknav.planning import FrontierExplorer
     from seeknav.sim.simulator import Simulation
 
     sim = Simulation(scenario, seed=seed)
     explorer = FrontierExplorer(costmap=costmap_params, planner=planner)
-    loc = _make_localizer(localization, scenario)
+    loc = _make_localizer(localization, scenario, slam_method=slam_method, seed=seed)
     _watch_slip(explorer.navigator, loc)
     with progress(limit, "exploring", enabled=show_progress) as update:
         status = _drive(sim, explorer, explorer.navigator, loc, until=limit, on_tick=lambda _t: update(sim.time))
@@ -343,16 +405,17 @@ def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, plan
 
 
 def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, planner: str, goal_timeout: float,
-              reach_tolerance: float, surprise: bool, localization: str = "odometry") -> dict[str, Any]:
+              reach_tolerance: float, surprise: bool, localization: str = "odometry",
+              slam_method: str = "graph") -> dict[str, Any]:
     """One trial: a fresh run, the goals in turn, localized by ``localization`` (one of
-    :data:`LOCALIZATIONS`; SLAM starts afresh at the start of the trial, the planning map is
-    ``grid``)."""
+    :data:`LOCALIZATIONS`; SLAM, by ``slam_method``, starts afresh at the start of the trial, the
+    planning map is ``grid``)."""
     from seeknav.planning import Costmap, Navigator, NavigatorParams
     from seeknav.sim.simulator import Simulation
     from seeknav.sim.world import Box
 
     sim = Simulation(scenario, seed=seed)
-    loc = _make_localizer(localization, scenario)
+    loc = _make_localizer(localization, scenario, slam_method=slam_method, seed=seed)
     nav = Navigator(Costmap(grid, params=costmap_params), planner=planner,
                     params=NavigatorParams(goal_tolerance=0.15))
     _watch_slip(nav, loc)
@@ -389,6 +452,8 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
                 plans.append((sim.time, nav.path.points))
 
         status = _drive(sim, nav, nav, loc, until=t0 + goal_timeout, on_tick=on_tick, poses=estimate)
+        if status == "interrupted":  # this goal is not done: the trial holds the goals before it
+            break
         truth = sim.truth.pose()
         err = math.dist((truth.x, truth.y), goal)
         events = nav.events[n_events:]
@@ -439,8 +504,15 @@ def _localizer_report(localizer: Any, sim: Any) -> dict[str, Any]:
     if isinstance(localizer, _LaserOdometryLocalizer):
         out["match_failures"] = localizer.failures
     if isinstance(localizer, _SlamLocalizer):
-        out["keyframes"] = localizer.slam.keyframe_count
-        out["loop_closures_accepted"] = sum(1 for c in localizer.slam.loop_closures if c.accepted)
+        out["slam_method"] = localizer.method
+        if localizer.method == "gmapping":
+            steps = localizer.slam.steps
+            out["particles"] = localizer.slam.options.particles
+            out["filter_steps"] = len(steps)
+            out["resamplings"] = sum(1 for s in steps if s.resampled)
+        else:
+            out["keyframes"] = localizer.slam.keyframe_count
+            out["loop_closures_accepted"] = sum(1 for c in localizer.slam.loop_closures if c.accepted)
     final = localizer.pose(sim.robot.odometry().odom_T_base)
     true = sim.truth.pose()
     out["final_error_m"] = round(math.dist((final.x, final.y), (true.x, true.y)), 3)
@@ -592,6 +664,13 @@ def _write_run_outputs(out: Path, grid: Any, scenario: Any, trials: list[dict[st
 
 
 def run(args: argparse.Namespace) -> int:
+    with InterruptibleRun(None, command="nav-trial") as interruptible:
+        return _run(args, interruptible)
+
+
+def _run(args: argparse.Namespace, interruptible: InterruptibleRun) -> int:
+    """The command; Ctrl-C (``interruptible``) ends the exploration or the trial in progress,
+    and the outputs hold what was done (``"status": "interrupted"``, exit code 130)."""
     from dataclasses import replace
 
     from seeknav.errors import BadInput
@@ -608,36 +687,46 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if not (value > 0 and math.isfinite(value)):
             raise BadInput(f"must be a positive number, got {value}", field="--" + name.replace("_", "-"))
+    if args.slam_method is not None and args.localization != "slam":
+        raise BadInput(f"needs --localization slam, got --localization {args.localization}", field="--slam-method")
+    slam_method = args.slam_method or "graph"
+    # the localization as the report and the table name it: "slam (gmapping)" for the particle filter
+    label = args.localization if args.localization != "slam" or slam_method == "graph" else f"slam ({slam_method})"
     scenario = load_scenario(args.scenario)
     check_scenario(scenario)
     given = read_map(args.map) if args.map is not None else None
     if given is not None:
         check_scenario(scenario, given, map_source=args.map)
     out = ensure_out_dir(args.out)
+    interruptible.start(out / "nav_trial.json")
     seed = scenario.seed if args.seed is None else int(args.seed)
     radius = scenario.robot.radius
     cm_params = CostmapParams(robot_radius=radius + 0.06, inflation_radius=radius + 0.5)
 
     report: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "localization": args.localization,
                               "planner": args.planner, "trials": []}
+    if args.localization == "slam":
+        report["slam_method"] = slam_method
     exploration = None
     if given is not None:
         grid = given
         report["map"] = {"source": str(args.map)}
     else:
         explored = explore(scenario, seed=seed, limit=args.explore_time, costmap_params=cm_params,
-                           planner=args.planner, localization=args.localization)
+                           planner=args.planner, localization=args.localization, slam_method=slam_method)
         grid = explored["grid"]
         exploration = explored["truth"]
-        report["map"] = {"source": f"exploration ({args.localization} poses)", **explored["report"]}
+        report["map"] = {"source": f"exploration ({label} poses)", **explored["report"]}
         write_map(grid, out / "map.yaml")
     trials = []
     with progress(args.trials, "trials") as update:
         for k in range(args.trials):
+            if interruptible.stop_requested:
+                break
             t = run_trial(scenario, grid, seed=seed + 1 + k, costmap_params=replace(cm_params, unknown="lethal"),
                           planner=args.planner, goal_timeout=args.goal_timeout,
                           reach_tolerance=args.reach_tolerance, surprise=args.surprise_obstacle,
-                          localization=args.localization)
+                          localization=args.localization, slam_method=slam_method)
             trials.append(t)
             update(k + 1)
     times = [g["time_s"] for t in trials for g in t["goals"] if g["reached"]]
@@ -650,12 +739,13 @@ def run(args: argparse.Namespace) -> int:
         "goals_total": n,
         "median_time_s": round(statistics.median(times), 2) if times else None,
     }
-    table = markdown_table(trials, localization=args.localization)
+    table = markdown_table(trials, localization=label)
     write_text_atomic(out / "nav_trial.md", table)
-    _figure(out / "nav_trial.png", grid, scenario, trials, trials[-1]["world"])
+    _figure(out / "nav_trial.png", grid, scenario, trials, trials[-1]["world"] if trials else scenario.world)
     written = _write_run_outputs(out, grid, scenario, trials, exploration)
     report["outputs"] = {"report": "nav_trial.json", "table": "nav_trial.md", "picture": "nav_trial.png",
                          **({} if given is not None else {"map": "map.yaml", "image": "map.pgm"}), **written}
+    interruptible.finish(report, done={"trials": len(trials), "goals_done": n, "goals_reached": len(times)})
     write_json_atomic(out / "nav_trial.json", report)
     if args.json:
         print_json(report)
@@ -665,4 +755,4 @@ def run(args: argparse.Namespace) -> int:
         med = "n/a" if s["median_time_s"] is None else f"{s['median_time_s']:.1f} s"
         print(f"reached {s['goals_reached']}/{s['goals_total']} goals, median time {med}")
         print(f"wrote {out}/: " + " ".join(report["outputs"].values()))
-    return 0
+    return exit_status(report, 0)

@@ -18,7 +18,13 @@ It writes into ``--out``:
   ``/trajectory`` (``nav_msgs/Path``, every pose with its scan's stamp);
 - ``report.json``: scans, wall_time_s, mean seconds per scan, the real-time factor (log
   duration over wall time), peak memory, the method's own counts, and what was wrong with
-  the input.
+  the input, and ``status``: ``running`` while the run goes on, then ``completed`` or
+  ``interrupted``.
+
+Ctrl-C stops the run between two scans: the trajectory and the map of the scans used so far,
+the run files and the report (``"status": "interrupted"``, ``interrupted.done``: the scans
+used) are written as usual and the command exits with 130. Every file is replaced
+atomically, so a rerun into the same ``--out`` is safe.
 
 Bad input is reported, never hidden: malformed lines (``--on-error skip`` leaves them out and
 counts them), zero and NaN readings (invalid, never obstacles), scans with no valid beam
@@ -40,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.runs import InterruptibleRun, exit_status
 
 __all__ = ["add_parser", "run", "run_slam"]
 
@@ -132,14 +139,8 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
              max_scans: int | None = None, loop_closure: bool = True,
              show_progress: bool | None = None) -> dict[str, Any]:
     """Run SLAM over ``log_path``, write the outputs into ``out`` and return the report."""
-    import numpy as np
-
     from seeknav.errors import BadInput
-    from seeknav.geometry import Pose2
-    from seeknav.io.atomic import write_json_atomic
     from seeknav.io.laserlog import read_laser_records
-    from seeknav.io.map_server import write_map
-    from seeknav.io.tum import write_tum
 
     if max_scans is not None and max_scans < 1:
         raise BadInput(f"must be at least 1, got {max_scans}", field="--max-scans")
@@ -148,6 +149,21 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
         raise BadInput("the log has no laser scan", source=log_path)
     slam = _make_slam(method, records[0].base_T_laser, seed=seed, loop_closure=loop_closure)
     ensure_out_dir(out)
+    with InterruptibleRun(out / "report.json", command="slam") as run:
+        return _run_slam(run, slam, log_path, log, records, out, method=method, seed=seed,
+                         show_progress=show_progress)
+
+
+def _run_slam(run: InterruptibleRun, slam: Any, log_path: Path, log: Any, records: list[Any], out: Path, *,
+              method: str, seed: int, show_progress: bool | None) -> dict[str, Any]:
+    """The scan loop of :func:`run_slam` and its outputs (the run stops early on Ctrl-C)."""
+    import numpy as np
+
+    from seeknav.errors import BadInput
+    from seeknav.geometry import Pose2
+    from seeknav.io.atomic import write_json_atomic
+    from seeknav.io.map_server import write_map
+    from seeknav.io.tum import write_tum
 
     # what is wrong with the input, counted as it goes
     issues = {"exact_duplicate_records_dropped": 0, "duplicated_stamps": 0, "out_of_order_stamps": 0,
@@ -170,9 +186,13 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
     used = []
     stamps, times = [], []
     prev = None
+    records_seen = 0
     started = time.perf_counter()
     with progress(len(records), f"slam {log_path.name}", enabled=show_progress) as update:
         for n, rec in enumerate(records):
+            if run.stop_requested:
+                break
+            records_seen = n + 1
             if prev is not None:
                 dt = rec.stamp - prev.stamp
                 same_odom = (rec.odometry is None) == (prev.odometry is None) and (
@@ -210,9 +230,16 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
             stamps.append(rec.stamp)
             prev = rec
             update(n + 1)
+    wall = time.perf_counter() - started
+    report: dict[str, Any] = {"log": str(log_path), "format": log.format, "method": method, "seed": seed,
+                              "scans": len(used), "records_read": len(records)}
+    run.finish(report, done={"records": records_seen, "scans": len(used)})
+    if not used:  # interrupted before the first scan: only the report
+        report["outputs"] = {"report": "report.json"}
+        write_json_atomic(out / "report.json", report)
+        return report
     trajectory = slam.trajectory()
     grid = slam.grid()
-    wall = time.perf_counter() - started
     if len(trajectory) != len(used):
         raise BadInput(f"the {method} method returned {len(trajectory)} poses for {len(used)} scans",
                        field="--method")
@@ -221,9 +248,7 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
     extra_outputs = _write_run_outputs(out, used, stamps, trajectory, grid)
     duration = float(stamps_all.max() - stamps_all.min()) if len(stamps_all) > 1 else 0.0
     stamps_ok = issues["duplicated_stamps"] == 0 and issues["out_of_order_stamps"] == 0
-    report: dict[str, Any] = {
-        "log": str(log_path), "format": log.format, "method": method, "seed": seed,
-        "scans": len(used), "records_read": len(records),
+    report.update({
         "wall_time_s": round(wall, 4),
         "mean_s_per_scan": round(wall / max(len(used), 1), 6),
         "median_update_s": round(statistics.median(times), 6) if times else None,
@@ -240,7 +265,7 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
         "final_pose": {"x": trajectory[-1].x, "y": trajectory[-1].y, "theta": trajectory[-1].theta},
         "outputs": {"trajectory": "trajectory.tum", "map": "map.yaml", "image": "map.pgm",
                     "picture": "map.png", **extra_outputs, "report": "report.json"},
-    }
+    })
     stats = getattr(slam, "stats", None)
     if isinstance(stats, dict):
         report["slam"] = stats
@@ -253,9 +278,16 @@ def run_slam(log_path: Path, out: Path, *, method: str = "graph", seed: int = 0,
 def run(args: argparse.Namespace) -> int:
     report = run_slam(args.log, args.out, method=args.method, seed=args.seed, on_error=args.on_error,
                       max_scans=args.max_scans, loop_closure=not args.no_loop_closure)
+    code = exit_status(report, 0)
     if args.json:
         print_json(report)
-        return 0
+        return code
+    if code:
+        done = report["interrupted"]["done"]
+        print(f"seeknav slam: interrupted after {done['records']} of {report['records_read']} records; "
+              f"the outputs hold the {done['scans']} scans used", file=sys.stderr)
+        if "wall_time_s" not in report:
+            return code
     line = (f"{report['log']}: {report['scans']} scans by {report['method']} in {report['wall_time_s']:.1f} s "
             f"({1e3 * report['mean_s_per_scan']:.1f} ms per scan, peak memory {report['peak_memory_mb']:.0f} MB)")
     s = report.get("slam")
@@ -269,4 +301,4 @@ def run(args: argparse.Namespace) -> int:
             what = f"skipped lines: {report['skipped_lines']}" + (f", {what}" if what else "")
         print(f"input issues: {what}")
     print(f"wrote {args.out}/: " + " ".join(report["outputs"].values()))
-    return 0
+    return code

@@ -38,7 +38,7 @@ from seeknav.mission.speech import TextSpeaker
 from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.laser import LaserScan
-from seeknav.slam.ekf import EkfSlam, WalkMotionModel
+from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, WalkMotionModel
 from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.target import locate_target
 from seeknav.vision.features import FeatureMethod, Features
@@ -61,8 +61,10 @@ LINES = {
     "ends": "Experiment ends, thanks.",
     "none_found": "No object found, experiment ends, thanks.",
     "sensor_failed": "Sensor failed, experiment ends.",
+    "look_again": "Object lost, going back to look again.",
 }
-"""What the robot says, as the paper's experiment has it (``sensor_failed`` is seeknav's)."""
+"""What the robot says, as the paper's experiment has it (``sensor_failed`` and ``look_again``
+are seeknav's)."""
 
 
 def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: float = 0.9,
@@ -133,6 +135,15 @@ class LandmarkMissionConfig:
     sensor_timeout
         Seconds without an informative camera frame, or without a laser scan, after which the
         mission stops (``"sensor_failed"``) instead of waiting on.
+    moved_distance
+        A recognized landmark located this far (metres) from its estimate, outside the EKF's
+        gate, when its previous observation was inside the gate, was moved (a jump, not the
+        pose's slow drift): its estimate is retired and the landmark mapped again where it is.
+    max_relocations
+        Times the robot may walk back to look again: when it lost the landmark it was walking to
+        and a full search turn finds nothing, it walks back along the way it came (that way was
+        free) and searches again: with 2, half-way back first, then to where it last saw the
+        landmark from (0: give up at once, as the paper does).
     walk_drift_deg_per_m
         The walk's systematic heading drift as a calibration measured it (degrees per metre,
         counter-clockwise positive); the motion model of EKF-SLAM expects it.
@@ -156,6 +167,8 @@ class LandmarkMissionConfig:
     clearance: float = 0.06
     scan_max_age: float = 0.25
     sensor_timeout: float = 5.0
+    moved_distance: float = 0.4
+    max_relocations: int = 2
     walk_drift_deg_per_m: float = 0.0
     controller: Mapping[str, float] = field(
         default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
@@ -172,6 +185,8 @@ class LandmarkMissionConfig:
             raise ValueError("need 1 <= forward_landmarks <= total_landmarks")
         if not (self.scan_max_age > 0 and self.sensor_timeout > 0):
             raise ValueError("scan_max_age and sensor_timeout must be > 0")
+        if self.max_relocations < 0:
+            raise ValueError(f"max_relocations must be >= 0, got {self.max_relocations}")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -283,6 +298,11 @@ class LandmarkMission(TracedMission):
         self._last_look = -math.inf
         self._walked_since_map = math.inf
         self._frames_seen_in_state = 0
+        self._seen_from: dict[str, int] = {}  # index in poses where the approach to each landmark last began
+        self._lost: str | None = None  # the landmark lost on the way to it, until seen again
+        self._way_back: list[NDArray[np.float64]] = []  # the way walked towards it, reversed, 0.25 m apart
+        self._outside_gate: set[str] = set()  # landmarks whose last observation fell outside the gate
+        self.relocations = 0
         self._last_good_frame = self._last_scan_time = robot.now()
         self.skipped_frames = 0
         c = self.config.controller
@@ -382,6 +402,29 @@ class LandmarkMission(TracedMission):
             self._log("no-laser-fix", f"{name}: {exc}")
             return False
         result = self.ekf.update([located.observation])
+        outside = [r for r in result.rejected if r.reason == "label_outside_gate" and r.landmark_id is not None]
+        if not outside:
+            self._outside_gate.discard(name)
+        else:
+            obs, pose = located.observation, self.pose
+            seen = np.array([pose.x + obs.range * math.cos(pose.theta + obs.bearing),
+                             pose.y + obs.range * math.sin(pose.theta + obs.bearing)])
+            off = float(np.linalg.norm(seen - self.ekf.landmark(outside[0].landmark_id).position))
+            drifting = name in self._outside_gate
+            self._outside_gate.add(name)
+            if drifting or off < self.config.moved_distance:
+                # a small or growing gap is the pose's own drift (a robot pushing against what it
+                # cannot see walks on by odometry), not a moved landmark
+                self._log("outside-gate", f"{name}: {off:.2f} m from its estimate, not used")
+                return True
+            # a jump: seen well away from where the map had it, the last look agreeing with the
+            # map. The landmark (or the robot) was moved; the old estimate would drag the pose
+            # away: retire it and map the landmark where it is now.
+            self._outside_gate.discard(name)
+            self._log("moved", f"{name} is {off:.2f} m from where the map has it: mapped again")
+            self.ekf.retire(outside[0].landmark_id)
+            self._landmark_ids.pop(name, None)
+            result = self.ekf.update([located.observation])
         for new in result.new:
             self._landmark_ids[name] = new.landmark_id
         return True
@@ -407,6 +450,16 @@ class LandmarkMission(TracedMission):
         if lid is None:
             return None
         return self.ekf.landmark(lid).position
+
+    def latest_estimates(self) -> dict[str, "LandmarkEstimate"]:
+        """The last estimate of each recognized landmark, retired or active (a landmark that was
+        moved and mapped again appears once, where it was mapped last)."""
+        latest: dict[str, LandmarkEstimate] = {}
+        for lm in (*self.ekf.retired, *self.ekf.landmarks):
+            if lm.label is not None:
+                latest.pop(lm.label, None)
+                latest[lm.label] = lm
+        return latest
 
     def resumed(self, reason: str) -> None:
         """Go on after waiting for something outside the mission (a node of its own that was
@@ -455,6 +508,9 @@ class LandmarkMission(TracedMission):
         hit = self._recognize(frame, names)
         if hit is None:
             if self._searched + math.radians(self.config.turn_deg) > 2 * math.pi + 1e-6:
+                if self._lost is not None and self._way_back and self.relocations < self.config.max_relocations:
+                    self._look_again()
+                    return
                 self._finish("failed", "none_found")
                 return
             self._say("no_object")
@@ -462,6 +518,7 @@ class LandmarkMission(TracedMission):
             return
         name, det = hit
         self._searched = 0.0
+        self._lost = None
         if not self._scan_matches(frame):
             self._log("no-scan", "the scan of this frame was lost: look again")
             return
@@ -479,6 +536,8 @@ class LandmarkMission(TracedMission):
             self._start_motion(Pose2(self.config.closer_step, 0.0, bearing), "search")
             return
         self.target = name
+        self._seen_from[name] = len(self.poses) - 1
+        self._way_back = []
         self._last_seen = self._last_look = self.robot.now()
         self._heading.reset()
         self._enter("approach")
@@ -505,6 +564,8 @@ class LandmarkMission(TracedMission):
         if distance > self.config.near_distance and now - self._last_seen > self.config.lost_after:
             self.robot.stop()
             self._log("lost", self.target)
+            self._lost = self.target
+            self._way_back = self._waypoints_back(self._seen_from.get(self.target, len(self.poses) - 1))
             self.target = None
             self._enter("search")
             return
@@ -544,6 +605,39 @@ class LandmarkMission(TracedMission):
                     self._detour = offset
                 return float(wrap_angle(h))
         return bearing
+
+    def _waypoints_back(self, since: int) -> list[NDArray[np.float64]]:
+        """The way walked from ``poses[since]`` to now, reversed: points 0.25 m apart, then its start."""
+        way = [p for _, p, _ in self.poses[since:]][::-1]
+        points = [np.array([way[0].x, way[0].y])]
+        for p in way[1:]:
+            if math.hypot(p.x - points[-1][0], p.y - points[-1][1]) >= 0.25:
+                points.append(np.array([p.x, p.y]))
+        start = np.array([way[-1].x, way[-1].y])
+        if np.linalg.norm(points[-1] - start) > 1e-6:
+            points.append(start)
+        return points[1:]
+
+    def _look_again(self) -> None:
+        """Recovery: walk back part of the way the robot came towards the lost landmark (that way
+        was free): half of it the first time, the rest the next; then search there again."""
+        left = self.config.max_relocations - self.relocations
+        self.relocations += 1
+        n = math.ceil(len(self._way_back) / left)
+        points, self._way_back = self._way_back[:n], self._way_back[n:]
+        steps, at = [], self.pose
+        for target in points:  # turn towards each waypoint, then walk to it
+            rel = at.inverse().transform_points(target[None])[0]
+            turn, walk = Pose2(0.0, 0.0, math.atan2(rel[1], rel[0])), Pose2(float(np.hypot(*rel)), 0.0, 0.0)
+            steps += [turn, walk]
+            at = at @ turn @ walk
+        end = points[-1]
+        self._log("look-again", f"{self._lost}: back {len(points)} waypoints to ({end[0]:.2f}, {end[1]:.2f})")
+        self._say("look_again")
+        self._searched = 0.0
+        for step in steps[:-1]:
+            self.robot.command_step(step)
+        self._start_motion(steps[-1], "search")
 
     def _arrived(self) -> None:
         assert self.target is not None

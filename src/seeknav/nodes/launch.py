@@ -150,7 +150,7 @@ def evaluate(mission: dict[str, Any], truth: dict[str, Any], scenario: Any) -> d
     the mission was paused (it should not move at all)."""
     report = {k: v for k, v in mission.items() if k != "estimate"}
     for lm in report["landmarks"]:
-        true = scenario.world.poster(lm["name"]).center[:2]
+        true = truth["landmarks"].get(lm["name"]) or scenario.world.poster(lm["name"]).center[:2]
         lm["true"] = [round(float(v), 4) for v in true]
         lm["error_m"] = round(math.dist(lm["estimated"], lm["true"]), 4)
     path = truth["truth_path"]

@@ -91,7 +91,7 @@ def run_mission_node(node: Node, scenario: Any, *, out: Path, config: Any = None
         "landmarks": [
             {"name": lm.label, "role": mission.landmarks[lm.label].role,
              "estimated": [round(float(v), 4) for v in lm.position], "visited": lm.label in mission.visited}
-            for lm in (*slam.retired, *slam.landmarks) if lm.label is not None
+            for lm in mission.latest_estimates().values()
         ],
         "visited": list(mission.visited),
         "spoken": [u.as_dict() for u in speaker.log],

@@ -135,7 +135,9 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         truth.append(_pose_list(sim.time, sim.truth.pose()))
         tick += 1
         publish_tick()
-    result = {"simulated_s": round(sim.time, 3), "ticks": tick, "bumps": sim.truth.bumps(), "truth_path": truth}
+    result = {"simulated_s": round(sim.time, 3), "ticks": tick, "bumps": sim.truth.bumps(), "truth_path": truth,
+              # where the posters are at the end (a fault may have moved one)
+              "landmarks": {p.name: [round(float(v), 4) for v in p.center[:2]] for p in sim.world.posters}}
     if out is not None:
         write_json_atomic(Path(out) / "truth.json", result)
     log(f"robot: done after {tick} ticks, {sim.time:.1f} s simulated")

@@ -1,0 +1,149 @@
+"""Long runs that Ctrl-C stops cleanly: what ``slam``, ``demo`` and ``nav-trial`` share.
+
+A long command wraps its work in :class:`InterruptibleRun`. While the run is open, the first
+SIGINT (Ctrl-C) does not raise in the middle of an update: it only asks the run to stop, and
+the command's loops look at :func:`stop_requested` at their safe points (between two scans,
+two ticks, two goals). The command then writes what it has so far (every output is written
+atomically, see :mod:`seeknav.io.atomic`), calls :meth:`InterruptibleRun.finish` on its report,
+which records ``"status": "interrupted"`` and what was done, and exits with
+:data:`EXIT_INTERRUPTED` (130, 128 + SIGINT, what a shell expects). A second Ctrl-C raises
+``KeyboardInterrupt`` at once; atomic writes still leave every file whole (the new version
+or the previous one).
+
+When the run opens it writes ``report.json`` (or the command's report file) with
+``"status": "running"``, so a reader of ``--out`` can tell a run in progress (or one killed
+outright) from a finished one; the final report replaces it.
+
+Example
+-------
+>>> import tempfile, pathlib
+>>> out = pathlib.Path(tempfile.mkdtemp())
+>>> with InterruptibleRun(out / "report.json", command="slam") as run:
+...     done = 0
+...     for k in range(3):
+...         if run.stop_requested:
+...             break
+...         done += 1
+...     report = run.finish({"scans": done}, done={"scans": done})
+>>> report["status"], exit_status(report, 0)
+('completed', 0)
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "exit_status", "stop_requested"]
+
+EXIT_INTERRUPTED = 130
+"""Exit status of a command stopped by SIGINT (128 + 2)."""
+
+_active: list["InterruptibleRun"] = []
+
+
+def stop_requested() -> bool:
+    """Whether the innermost open :class:`InterruptibleRun` has been asked to stop (False when
+    none is open). For loops deep inside a command that are not handed the run."""
+    return bool(_active) and _active[-1].stop_requested
+
+
+class InterruptibleRun:
+    """A command's run that turns the first Ctrl-C into a request to stop and finish.
+
+    Parameters
+    ----------
+    report_path
+        The run's report file (JSON). ``None`` writes no "running" report on entry (a command
+        that checks its input first calls :meth:`start` once nothing can be refused any more).
+    command
+        The subcommand's name, recorded in the "running" report.
+    signals
+        The signals that ask the run to stop (default SIGINT; SIGTERM may be added).
+
+    Attributes
+    ----------
+    stop_requested : bool
+        A stop was asked for (Ctrl-C) since the run opened.
+    status : str or None
+        ``"completed"`` or ``"interrupted"`` once :meth:`finish` recorded it.
+    """
+
+    def __init__(self, report_path: str | Path | None, *, command: str = "",
+                 signals: tuple[int, ...] = (signal.SIGINT,)) -> None:
+        self.report_path = None if report_path is None else Path(report_path)
+        self.command = command
+        self.signals = signals
+        self.stop_requested = False
+        self.requested_after_s: float | None = None
+        self.status: str | None = None
+        self._started = 0.0
+        self._previous: dict[int, Any] = {}
+
+    # ------------------------------------------------------------------ lifecycle
+    def __enter__(self) -> "InterruptibleRun":
+        self._started = time.perf_counter()
+        if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
+            for sig in self.signals:
+                self._previous[sig] = signal.signal(sig, self._on_signal)
+        _active.append(self)
+        if self.report_path is not None:
+            self.start(self.report_path)
+        return self
+
+    def start(self, report_path: str | Path) -> None:
+        """Write ``report_path`` with ``"status": "running"`` (atomically)."""
+        from seeknav.io.atomic import write_json_atomic
+
+        self.report_path = Path(report_path)
+        write_json_atomic(self.report_path, {"command": self.command, "status": "running",
+                                             "started_unix_s": round(time.time(), 3)})
+
+    def __exit__(self, *exc: object) -> bool:
+        if self in _active:
+            _active.remove(self)
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+        return False
+
+    def _on_signal(self, signum: int, frame: FrameType | None) -> None:
+        if self.stop_requested:  # the second Ctrl-C: stop now
+            raise KeyboardInterrupt
+        self.stop_requested = True
+        self.requested_after_s = round(time.perf_counter() - self._started, 3)
+
+    def request_stop(self) -> None:
+        """Ask the run to stop, as Ctrl-C does (for tests and embedding code)."""
+        self._on_signal(signal.SIGINT, None)
+
+    # ------------------------------------------------------------------ the result
+    def finish(self, report: dict[str, Any], *, done: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Record the run's outcome in ``report`` (changed in place and returned).
+
+        Sets ``report["status"]`` to ``"interrupted"`` when a stop was asked for, else keeps a
+        status the command set itself (the demo's ``succeeded``/``failed``) or sets
+        ``"completed"``. An interrupted report also gets ``"interrupted"``: seconds after the
+        start when Ctrl-C came, and ``done``, what was finished by then. The outcome is fixed
+        here: a Ctrl-C while the outputs are being written no longer changes it.
+        """
+        if self.stop_requested:
+            self.status = "interrupted"
+            report["status"] = "interrupted"
+            report["interrupted"] = {"after_s": self.requested_after_s, "signal": "SIGINT",
+                                     "done": dict(done or {})}
+        else:
+            self.status = "completed"
+            report.setdefault("status", "completed")
+        return report
+
+
+
+def exit_status(report: dict[str, Any], code: int) -> int:
+    """The command's exit status: :data:`EXIT_INTERRUPTED` when ``report`` says the run was
+    interrupted (see :meth:`InterruptibleRun.finish`), else ``code``."""
+    return EXIT_INTERRUPTED if report.get("status") == "interrupted" else code

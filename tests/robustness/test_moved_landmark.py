@@ -1,0 +1,61 @@
+"""The landmark mission recovers from a landmark moved while it walks to it (issue 11, item 2).
+
+F2 is carried 1.2 m at 25 s, while the robot walks to it; from where the robot loses it, the
+moved poster shows its back. The mission looks again from half-way back along the way it came,
+recognizes F2 outside the EKF's gate, maps it again where it is and reaches it. Without the
+recovery (``max_relocations=0``, the paper's mission) the same run gives up.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+import yaml
+
+from seeknav.cli.demo import run_landmark_mission
+from seeknav.mission.landmark import LINES, LandmarkMissionConfig
+from seeknav.sim.scenario import scenario_path
+
+MOVED_TO = (4.6, 2.3)
+
+
+@pytest.fixture(scope="module")
+def moved_scene(tmp_path_factory):
+    data = yaml.safe_load(scenario_path("nao-three-landmarks").read_text())
+    data["faults"] = {"world": {"move_landmark": {"name": "F2", "at_s": 25, "to": list(MOVED_TO)}}}
+    path = tmp_path_factory.mktemp("moved") / "moved.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.mark.slow
+def test_a_moved_landmark_is_looked_for_again_and_mapped_where_it_is(moved_scene, tmp_path):
+    # 80 s simulated: F2 is reached at about 70 s (the whole mission, B too, takes about 104 s;
+    # benchmarks/faults.py runs it to the end over 10 seeds)
+    report = run_landmark_mission(moved_scene, tmp_path, seed=1, max_time=80.0, show_progress=False)
+    assert report["visited"] == ["F1", "F2"] and report["bumps"] == 0
+    trace = json.loads((tmp_path / "trace.json").read_text())
+    events = [e["event"] for e in trace]
+    # lost on the way, looked again from elsewhere, found outside the gate and mapped again
+    assert events.index("lost") < events.index("look-again") < events.index("moved")
+    assert LINES["look_again"] in [u["text"] for u in report["spoken"]]
+    f2 = [lm for lm in report["landmarks"] if lm["name"] == "F2"]
+    assert len(f2) == 1  # its last estimate only
+    assert f2[0]["true"] == pytest.approx(MOVED_TO) and f2[0]["error_m"] < 0.25
+    assert math.dist(f2[0]["estimated"], MOVED_TO) < 0.25
+
+
+@pytest.mark.slow
+def test_without_the_recovery_the_same_run_gives_up(moved_scene, tmp_path):
+    config = LandmarkMissionConfig(walk_drift_deg_per_m=3.0, max_relocations=0)
+    report = run_landmark_mission(moved_scene, tmp_path, seed=1, config=config, show_progress=False)
+    assert not report["success"] and report["visited"] == ["F1"]
+    assert report["spoken"][-1]["text"] == LINES["none_found"]
+    assert LINES["look_again"] not in [u["text"] for u in report["spoken"]]
+
+
+def test_max_relocations_is_validated():
+    with pytest.raises(ValueError, match="max_relocations"):
+        LandmarkMissionConfig(max_relocations=-1)
