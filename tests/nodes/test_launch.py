@@ -4,6 +4,7 @@ node that dies and comes back mid-run pauses the mission instead of letting it d
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -83,3 +84,38 @@ def test_a_planner_that_starts_late_plans_on_the_latched_map(tmp_path: Path) -> 
     assert max(ys) > 2.9  # around the wall, through the gap above it
     assert planner.returncode in (0, 130)
     assert typestore()  # the message types were all known
+
+
+def test_a_realtime_robot_node_drives_by_cmd_vel(tmp_path: Path) -> None:
+    """The robot node as a ROS 2 teleop user meets it: Twist on /cmd_vel in, odometry out."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    T = typestore().types
+    twist = T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.3, y=0.0, z=0.0),
+                                         angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
+    robot = subprocess.Popen([sys.executable, "-m", "seeknav", "node", "robot", "--scenario", "lab-five-goals",
+                              "--realtime", "--duration", "6", "--listen", endpoint, "--out", str(tmp_path)],
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        with Context(ZenohSettings(connect=(endpoint,))) as ctx:
+            node = ctx.node("teleop")
+            cmd = node.publisher(P.CMD_VEL, "geometry_msgs/msg/Twist")
+            odom = node.subscription(P.ODOM, "nav_msgs/msg/Odometry", drop_stale=False)
+            first = odom.wait(timeout=60.0)
+            assert first is not None
+            end = time.monotonic() + 3.0
+            while time.monotonic() < end:
+                cmd.publish(twist)
+                time.sleep(0.1)
+            last = None
+            for item in odom.take_all():
+                last = item
+        robot.wait(timeout=60)
+    finally:
+        if robot.poll() is None:
+            robot.kill()
+    assert last is not None
+    p0, p1 = first.msg.pose.pose.position, last.msg.pose.pose.position
+    assert math.hypot(p1.x - p0.x, p1.y - p0.y) > 0.3  # about 0.3 m/s for about 3 s (odometry, with noise)
+    truth = json.loads((tmp_path / "truth.json").read_text())["truth_path"]
+    assert 5.5 <= truth[-1][0] <= 6.5  # it stopped after --duration simulated seconds
+    assert robot.returncode == 0

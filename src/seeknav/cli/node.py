@@ -1,7 +1,8 @@
 """seeknav node: run one component as its own process, talking ROS 2 messages over Zenoh.
 
   robot       the simulated robot of a scenario: /scan, /camera/image_raw, /odom, /tf, /clock
-              (lock-step with the mission: it steps when the mission's /robot/step arrives)
+              (lock-step with the mission: it steps when the mission's /robot/step arrives;
+              with --realtime it runs on the wall clock and drives by /cmd_vel, for ROS tools)
   slam        EKF-SLAM as the /slam/ekf service; /slam/pose and /slam/state (latched)
   recognizer  the trained landmark recognizers as the /recognizer/recognize service; /detections
   planner     /map (latched) + /goal_pose + /slam/pose -> /plan
@@ -60,6 +61,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--planner", default="astar", help="planner: astar or dijkstra (default astar)")
     p.add_argument("--robot-radius", type=float, default=0.2, help="planner: robot radius, m (default 0.2)")
     p.add_argument("--quiet", action="store_true", help="mission: do not echo the spoken lines")
+    p.add_argument("--realtime", action="store_true",
+                   help="robot: run on the wall clock, driven by geometry_msgs/Twist on /cmd_vel (no mission needed)")
+    p.add_argument("--duration", type=float, metavar="S", help="robot with --realtime: stop after S simulated seconds")
     add_zenoh_options(p)
     p.set_defaults(run=run)
 
@@ -73,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.nodes.transport import Context
 
     settings = settings_from(args)
+    if args.duration is not None and not args.duration > 0:
+        raise BadInput(f"must be a positive number of seconds, got {args.duration}", field="--duration")
     if args.component in ("robot", "mission") and not args.out:
         raise BadInput(f"the {args.component} node needs --out DIR", field="--out")
     if args.component in ("robot", "recognizer", "mission"):
@@ -130,7 +136,8 @@ def _run_component(args: argparse.Namespace, node, stopping: threading.Event) ->
     if args.component == "robot":
         from seeknav.nodes.robot import run_robot_node
 
-        run_robot_node(node, scenario, seed=seed, out=Path(args.out), log=_log)
+        run_robot_node(node, scenario, seed=seed, out=Path(args.out), realtime=args.realtime, duration=args.duration,
+                       stop=stopping.is_set, log=_log)
         return 0
     if args.component == "recognizer":
         from seeknav.nodes.recognizer import RecognizerService, serve_recognizer

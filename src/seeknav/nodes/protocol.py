@@ -10,6 +10,7 @@ topic                       type                                from
 ``/camera/image_raw``       ``sensor_msgs/Image`` (mono8)       robot
 ``/camera/camera_info``     ``sensor_msgs/CameraInfo``          robot
 ``/odom``                   ``nav_msgs/Odometry``               robot
+``/cmd_vel``                ``geometry_msgs/Twist``             anyone; drives a robot node run with ``--realtime``
 ``/tf``, ``/tf_static``     ``tf2_msgs/TFMessage``              robot (odom->base_link, base_link->laser)
 ``/slam/pose``              ``geometry_msgs/PoseStamped``       slam (map_T_base after every call)
 ``/detections``             ``vision_msgs/Detection2DArray``    recognizer
@@ -43,7 +44,7 @@ from seeknav.slam.observation import RangeBearing
 
 __all__ = [
     "CLOCK", "SCAN", "IMAGE", "CAMERA_INFO", "ODOM", "TF", "TF_STATIC", "SLAM_POSE", "DETECTIONS", "MAP",
-    "GOAL", "PLAN", "ROBOT_STEP", "ROBOT_STATUS", "SLAM_SERVICE", "SLAM_STATE", "RECOGNIZE_SERVICE",
+    "GOAL", "CMD_VEL", "PLAN", "ROBOT_STEP", "ROBOT_STATUS", "SLAM_SERVICE", "SLAM_STATE", "RECOGNIZE_SERVICE",
     "VELOCITY", "STEP", "STOP",
     "OP_STATE", "OP_RESET", "OP_PREDICT", "OP_UPDATE", "OP_RETIRE", "OP_RESTORE",
     "pose2d_msg", "pose_from_pose2d", "clock_msg", "command_msg", "range_bearing_msg", "range_bearing_from_msg",
@@ -61,6 +62,7 @@ SLAM_POSE = "/slam/pose"
 DETECTIONS = "/detections"
 MAP = "/map"
 GOAL = "/goal_pose"
+CMD_VEL = "/cmd_vel"
 PLAN = "/plan"
 ROBOT_STEP = "/robot/step"
 ROBOT_STATUS = "/robot/status"

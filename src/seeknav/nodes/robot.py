@@ -10,6 +10,7 @@ at the end (for the evaluation that ``seeknav launch`` does).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,10 +60,16 @@ class RobotDescription:
 
 
 def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = None, idle_timeout: float = 60.0,
-                   start_timeout: float = 120.0, log=print) -> dict[str, Any]:
+                   start_timeout: float = 120.0, realtime: bool = False, duration: float | None = None,
+                   dt: float = 0.1, stop=lambda: False, log=print) -> dict[str, Any]:
     """Serve the simulated robot of ``scenario`` until the mission says it is done.
 
-    The first tick goes out once a subscriber of ``/robot/status`` (the mission) is there.
+    In lock-step (the default) the first tick goes out once a subscriber of ``/robot/status``
+    (the mission) is there, and each next one when the mission's step request arrives. With
+    ``realtime`` the robot runs on the wall clock instead, ``dt`` at a time, and drives by the
+    newest ``geometry_msgs/Twist`` on ``/cmd_vel`` (as a ROS 2 teleop or controller sends it;
+    a command older than 0.5 s counts as stop), for ``duration`` simulated seconds or until
+    ``stop()``.
 
     Returns (and writes to ``out/truth.json`` when ``out`` is given) the ground truth of the
     run: the true path, bumps and final time.
@@ -72,7 +79,6 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
     NodeUnavailable
         No step request came for ``idle_timeout`` seconds.
     """
-    from seeknav.io.atomic import write_json_atomic
     from seeknav.sim.simulator import Simulation
 
     sim = Simulation(scenario, seed=seed)
@@ -93,7 +99,7 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
     truth = [_pose_list(sim.time, sim.truth.pose())]
     tick = 0
 
-    def publish_tick() -> None:
+    def publish_tick(tick: int) -> None:
         now = sim.time
         scan, frame, odom = robot.latest_scan(), robot.latest_image(), robot.odometry()
         pubs["clock"].publish(P.clock_msg(now))
@@ -109,11 +115,14 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
             moving=robot.is_moving(), has_scan=scan is not None, has_image=frame is not None,
             odom_stamp=float(odom.stamp), odom_pose=P.pose2d_msg(odom.odom_T_base), v=float(odom.v), w=float(odom.w)))
 
+    if realtime:
+        tick = _run_realtime(node, robot, sim, publish_tick, truth, dt=dt, duration=duration, stop=stop, log=log)
+        return _finish(sim, tick, truth, out, log)
     log(f"robot: {scenario.name}, seed {seed}, waiting for a mission on {node.resolve(P.ROBOT_STATUS)}")
     if not node.context.wait_for("MS", node.resolve(P.ROBOT_STATUS), start_timeout):
         raise NodeUnavailable(f"robot: no mission subscribed to {P.ROBOT_STATUS} within {start_timeout:g} s")
     time.sleep(0.2)  # the subscriber's declaration travels beside its token
-    publish_tick()
+    publish_tick(tick)
     log("robot: serving")
     while True:
         item = steps.wait(timeout=idle_timeout)
@@ -134,7 +143,36 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         robot.step(float(req.dt))
         truth.append(_pose_list(sim.time, sim.truth.pose()))
         tick += 1
-        publish_tick()
+        publish_tick(tick)
+    return _finish(sim, tick, truth, out, log)
+
+
+def _run_realtime(node: Node, robot: Any, sim: Any, publish_tick: Any, truth: list, *, dt: float,
+                  duration: float | None, stop: Any, log: Any) -> int:
+    """Drive by ``/cmd_vel`` on the wall clock; returns the ticks done."""
+    cmd = node.subscription(P.CMD_VEL, "geometry_msgs/msg/Twist", drop_stale=False)
+    tick, last_cmd, started = 0, -math.inf, time.monotonic()
+    publish_tick(tick)
+    log(f"robot: running in real time, driven by {node.resolve(P.CMD_VEL)}")
+    while not stop() and (duration is None or sim.time < duration):
+        items = cmd.take_all()
+        if items:
+            twist = items[-1].msg
+            robot.command_velocity(float(twist.linear.x), float(twist.angular.z))
+            last_cmd = time.monotonic()
+        elif time.monotonic() - last_cmd > 0.5 and robot.is_moving():
+            robot.stop()  # no command for half a second: stop, as a base controller's watchdog does
+        robot.step(dt)
+        truth.append(_pose_list(sim.time, sim.truth.pose()))
+        tick += 1
+        publish_tick(tick)
+        time.sleep(max(0.0, started + tick * dt - time.monotonic()))
+    return tick
+
+
+def _finish(sim: Any, tick: int, truth: list, out: Path | None, log: Any) -> dict[str, Any]:
+    from seeknav.io.atomic import write_json_atomic
+
     result = {"simulated_s": round(sim.time, 3), "ticks": tick, "bumps": sim.truth.bumps(), "truth_path": truth,
               # where the posters are at the end (a fault may have moved one)
               "landmarks": {p.name: [round(float(v), 4) for v in p.center[:2]] for p in sim.world.posters}}
