@@ -143,10 +143,10 @@ def demo_comparison(seeds: int) -> dict:
     for seed in range(seeds):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            launched = subprocess.run([sys.executable, "-m", "seeknav", "launch", "demo", "--out", f"{tmp}/l",
+            subprocess.run([sys.executable, "-m", "seeknav", "launch", "demo", "--out", f"{tmp}/l",
                                        "--seed", str(seed), "--json"], capture_output=True, text=True)
             t1 = time.perf_counter()
-            local = subprocess.run([sys.executable, "-m", "seeknav", "demo", "--out", f"{tmp}/d", "--seed", str(seed),
+            subprocess.run([sys.executable, "-m", "seeknav", "demo", "--out", f"{tmp}/d", "--seed", str(seed),
                                     "--json"], capture_output=True, text=True)
             t2 = time.perf_counter()
             a = json.loads((Path(tmp) / "l" / "report.json").read_text())
