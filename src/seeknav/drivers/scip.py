@@ -399,9 +399,10 @@ class Response:
 
     @property
     def command(self) -> str:
-        """The command's symbol, taken from the echo."""
+        """The command's symbol, taken from the echo (an unprintable byte shows as ``?``, so an
+        error message naming a garbage echo stays one line)."""
         text = self.echo.decode("ascii", "replace")
-        return "SCIP2.0" if text.startswith("SCIP") else text[:2]
+        return "SCIP2.0" if text.startswith("SCIP") else "".join(c if c.isprintable() else "?" for c in text[:2])
 
 
 def _split_check(line: bytes, *, what: str, info: bool) -> bytes:

@@ -10,6 +10,7 @@ such an archive, or whose arrays do not fit together, is a one-line :class:`BadI
 from __future__ import annotations
 
 import json
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -65,8 +66,16 @@ def load_object_model(path: str | Path) -> ObjectModel:
         with np.load(p, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error,
-            NotImplementedError, RuntimeError) as exc:  # the last two: an unsupported or encrypted zip member
+            NotImplementedError, RuntimeError,  # these two: an unsupported or encrypted zip member
+            tokenize.TokenError,  # an .npy header that is not a closed dict (numpy tokenizes it)
+            SyntaxError,  # an .npy dtype such as "(1,f8" (numpy evaluates the shape in it)
+            TypeError,  # an .npy header dict with a key that is not a string, or unhashable
+            OverflowError,  # an .npy shape beyond a C long
+            MemoryError) as exc:  # an .npy header asking for more memory than there is
         raise BadInput(f"not a readable object model ({exc.__class__.__name__})", source=p) from None
+    for key, value in arrays.items():  # np.load hands a member that is no .npy file over as bytes
+        if not isinstance(value, np.ndarray):
+            raise BadInput("not a .npy array", source=p, field=key)
     if "meta" not in arrays:
         raise BadInput("not an object model: no meta header", source=p, field="meta")
     try:
