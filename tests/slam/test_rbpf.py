@@ -7,6 +7,7 @@ import pytest
 
 from seeknav.geometry import Pose2
 from seeknav.sensors import HOKUYO_URG04LX as SPEC
+from seeknav.sensors import SICK_LMS200_1DEG
 from seeknav.sim.raycast import cast_rays
 from seeknav.slam.grid import OccupancyGrid
 from seeknav.slam.rbpf import RbpfOptions, RbpfSlam, low_variance_resample
@@ -242,6 +243,57 @@ def test_copy_on_write_keeps_resampled_maps_apart():
     assert not np.allclose(maps.grid(0).logodds.sum(), maps.grid(1).logodds.sum())
 
 
+# --------------------------------------------------------------------------- usable range
+def long_range_scans(truth: list[Pose2], seed: int) -> list:
+    """SICK scans (80 m scanner) of the room, every 9th beam replaced by a far return of
+    35-75 m drawn from ``seed`` (a reading through a doorway: beyond the usable range)."""
+    rng = np.random.default_rng(seed)
+    spec = SICK_LMS200_1DEG
+    out = []
+    for pose in truth:
+        r, _ = cast_rays((pose.x, pose.y), pose.theta, angle_min=spec.angle_min,
+                         angle_increment=spec.angle_increment, n_rays=spec.n_beams, segments=SEGMENTS)
+        r = r + np.random.default_rng(len(out)).normal(0.0, 0.01, r.size)  # the same near beams for any seed
+        r[::9] = rng.uniform(35.0, 75.0, r[::9].size)
+        out.append(spec.scan(r))
+    return out
+
+
+def test_beams_beyond_the_usable_range_neither_mark_the_map_nor_move_the_filter():
+    truth = loop_path(240)[:150]
+    odom = drifting_odometry(truth, np.random.default_rng(5))
+    a, b = long_range_scans(truth, seed=1), long_range_scans(truth, seed=2)
+    assert not np.array_equal(a[0].ranges, b[0].ranges)
+    assert RbpfOptions().usable_range(a[0].range_max) == 30.0  # the default cap on an 80 m scanner
+    assert RbpfOptions().usable_range(SPEC.range_max) == SPEC.range_max  # a 4 m URG is not capped
+    capped = [run(scans, odom, particles=6, seed=3) for scans in (a, b)]
+    # the far beams differ between a and b, yet the filter and its map are exactly the same
+    ta, tb = (np.array([p.as_array() for p in s.trajectory()]) for s in capped)
+    assert np.array_equal(ta, tb)
+    assert np.array_equal(capped[0].grid().logodds, capped[1].grid().logodds)
+    assert np.array_equal(capped[0].weights(), capped[1].weights())
+    # and they only cleared free space: every occupied cell is on a wall of the 10 m x 7 m room,
+    # and nothing is known farther than the clearing range (10 m) from the path
+    grid = capped[0].grid()
+    occupied = grid.cell_to_world(np.argwhere(grid.occupied_mask()))
+    assert len(occupied) > 200 and distance_to_walls(occupied).max() < 0.3
+    known = grid.cell_to_world(np.argwhere(grid.logodds != 0))
+    path = np.array([[p.x, p.y] for p in truth])
+    reach = np.sqrt(((known[:, None, :] - path[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    assert reach.max() < 10.5
+    assert position_errors(truth, capped[0].trajectory()).max() < 0.5 * position_errors(truth, odom).max()
+    # without the cap the same far beams are mapped as walls 35-75 m away and change the filter
+    uncapped = [run(scans, odom, particles=6, seed=3, max_range=None) for scans in (a, b)]
+    far = uncapped[0].grid()
+    far_occupied = far.cell_to_world(np.argwhere(far.occupied_mask()))
+    assert distance_to_walls(far_occupied).max() > 25.0
+    assert not np.array_equal(uncapped[0].grid().logodds, uncapped[1].grid().logodds)
+    # a cap shorter than the room (10 m, its diagonal is 12 m) still maps only its walls
+    small = run(a, odom, particles=6, seed=3, max_range=10.0).grid()
+    small_occupied = small.cell_to_world(np.argwhere(small.occupied_mask()))
+    assert len(small_occupied) > 200 and distance_to_walls(small_occupied).max() < 0.3
+
+
 # --------------------------------------------------------------------------- bad input
 def test_invalid_ranges_are_ignored(world):
     truth, scans, odom = world
@@ -273,5 +325,7 @@ def test_options_are_validated():
         RbpfOptions(particles=0)
     with pytest.raises(ValueError):
         RbpfOptions(tile_size=24)
+    with pytest.raises(ValueError):
+        RbpfOptions(max_range=0.0)
     with pytest.raises(TypeError):
         RbpfSlam(Pose2(), rng=1)  # type: ignore[arg-type]

@@ -33,6 +33,13 @@ the last step (GMapping's ``linearUpdate`` / ``angularUpdate``):
    the low-variance (systematic) sampler, one uniform draw from the passed generator.
 5. **Mapping.** The scan is traced into each (resampled) particle's map.
 
+Usable range (GMapping's ``maxUrange``): readings at or beyond ``min(max_range,
+range_max)`` (30 m by default on a long-range scanner) are not matched, weighted or marked;
+they clear free space only. Far end points on a 5 cm grid are sparse and their likelihood is
+poor, and the cells traced (time) and tiles copied (memory) grow with the range: on the
+Radish ``acapulco`` log (a hall with 20 % of its readings beyond 20 m) the uncapped filter
+diverged and took 2.3 GB.
+
 Memory: the maps are copy-on-write tiles of one pool (:mod:`seeknav.slam.rbpf_map`):
 resampling copies tile tables only, and a step copies only the tiles its scan touches. The
 particles' trajectories are a tree (one node of ``pose + parent`` per particle and step,
@@ -108,8 +115,15 @@ class RbpfOptions:
         At most this many beams (evenly strided) are used for matching and weights; all are
         traced into the map [lskip].
     max_range
-        Usable range, metres: longer readings only clear free space up to it [maxUrange];
-        ``None``: the scanner's ``range_max``.
+        Usable range, metres [maxUrange]: the effective cap is ``min(max_range,
+        scan.range_max)``, a property of the scanner. Readings at or beyond it are neither
+        matched, weighted nor marked occupied; they only clear free space (up to
+        ``min(cap, max_clear_range)``). ``None``: no cap below the scanner's ``range_max``.
+        The default, 30 m, is where a long-range scanner's end points stop informing a
+        ``0.05`` m likelihood field: at 30 m consecutive beams 0.5-1 degree apart land 26-52 cm
+        (5-10 cells) apart, a wall becomes a dotted line, and a heading error of 0.01 rad moves
+        the point by 6 of the ``kernel_size`` window's cells; the traced cells (time and the
+        copy-on-write tiles, memory) also grow with the range. A 4 m URG-04LX is not capped.
     max_clear_range
         How far a no-return reading clears, metres; ``None``: ``min(range_max, 10)``, as
         :meth:`~seeknav.slam.grid.OccupancyGrid.integrate_scan`.
@@ -141,7 +155,7 @@ class RbpfOptions:
     likelihood_sigma: float = 0.075
     likelihood_gain: float = 1.0 / 3.0
     max_beams: int = 90
-    max_range: float | None = None
+    max_range: float | None = 30.0
     max_clear_range: float | None = None
     proposal_step_xy: float | None = None
     proposal_step_theta: float = 0.01
@@ -174,6 +188,17 @@ class RbpfOptions:
             raise ValueError(f"RbpfOptions.min_match_fraction must be in [0, 1], got {self.min_match_fraction}")
         if not 0.0 <= self.resample_threshold <= 1.0:
             raise ValueError(f"RbpfOptions.resample_threshold must be in [0, 1], got {self.resample_threshold}")
+
+    def usable_range(self, range_max: float) -> float:
+        """The usable range, metres, for a scanner whose readings are valid below ``range_max``:
+        ``min(max_range, range_max)`` (``range_max`` when ``max_range`` is ``None``).
+
+        Examples
+        --------
+        >>> RbpfOptions().usable_range(80.0), RbpfOptions().usable_range(4.0)
+        (30.0, 4.0)
+        """
+        return float(range_max) if self.max_range is None else min(float(self.max_range), float(range_max))
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,12 +256,19 @@ def low_variance_resample(weights: NDArray[np.float64], *, rng: np.random.Genera
 
 # --------------------------------------------------------------------------- kernels
 @numba.njit(cache=True, nogil=True)
-def _evaluate(pool, table, p, shift, x0, y0, res, l_occ, bx, by, bth, mount, xs, ys, ux, uy,
-              free_delta, kr, inv2s_ll, ll_miss):  # pragma: no cover - jit
-    """Endpoint log-likelihood and matched-beam count of a scan at base pose ``(bx, by, bth)``."""
+def _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, bx, by, bth, mount, xs, ys, fxs, fys,
+              kr, inv2s_cells, ll_miss, floor):  # pragma: no cover - jit
+    """Endpoint log-likelihood and matched-beam count of a scan at base pose ``(bx, by, bth)``.
+
+    ``xs, ys`` are the beams' end points and ``fxs, fys`` the points ``free_delta`` nearer the
+    sensor along each beam, in the laser frame and in cell units (metres ``* inv_res``);
+    ``inv2s_cells`` is ``res^2 / (2 sigma^2)``, so that the squared distance stays in cells.
+    Every beam's term is <= 0, so the sum only falls: once it is below ``floor`` the pose
+    cannot win and the evaluation stops, returning that partial sum and ``hits = -1``.
+    """
     cb, sb = math.cos(bth), math.sin(bth)
-    lx = bx + cb * mount[0] - sb * mount[1]
-    ly = by + sb * mount[0] + cb * mount[1]
+    lx = ((bx + cb * mount[0] - sb * mount[1]) - x0) * inv_res
+    ly = ((by + sb * mount[0] + cb * mount[1]) - y0) * inv_res
     lth = bth + mount[2]
     c, s = math.cos(lth), math.sin(lth)
     ll = 0.0
@@ -245,13 +277,12 @@ def _evaluate(pool, table, p, shift, x0, y0, res, l_occ, bx, by, bth, mount, xs,
     n_tr = table.shape[1]
     n_tc = table.shape[2]
     for k in range(xs.shape[0]):
-        ex = lx + c * xs[k] - s * ys[k]
-        ey = ly + s * xs[k] + c * ys[k]
-        fx = ex - free_delta * (c * ux[k] - s * uy[k])
-        fy = ey - free_delta * (s * ux[k] + c * uy[k])
-        ec = int(math.floor((ex - x0) / res))
-        er = int(math.floor((ey - y0) / res))
-        best = 1e300
+        if ll < floor:
+            return ll, -1
+        gx = lx + c * xs[k] - s * ys[k]
+        gy = ly + s * xs[k] + c * ys[k]
+        ec = int(math.floor(gx))
+        er = int(math.floor(gy))
         t = -1
         if er >= kr and ec >= kr:
             tr = (er - kr) >> shift
@@ -265,38 +296,139 @@ def _evaluate(pool, table, p, shift, x0, y0, res, l_occ, bx, by, bth, mount, xs,
                 if t < 0:
                     ll += ll_miss
                     continue
-        fx = ex - free_delta * (c * ux[k] - s * uy[k])
-        fy = ey - free_delta * (s * ux[k] + c * uy[k])
-        fc = int(math.floor((fx - x0) / res))
-        fr = int(math.floor((fy - y0) / res))
+        fc = int(math.floor(lx + c * fxs[k] - s * fys[k]))
+        fr = int(math.floor(ly + s * fxs[k] + c * fys[k]))
+        # the free-space window in the same tile as the end point's window (the common case)
+        tf = t if (t >= 0 and fr >= kr and fc >= kr and (fr - kr) >> shift == tr and (fr + kr) >> shift == tr
+                   and (fc - kr) >> shift == tc and (fc + kr) >> shift == tc) else -1
+        best = 1e300
         for dr in range(-kr, kr + 1):
             for dc in range(-kr, kr + 1):
                 if t >= 0:
                     v = pool[t, LOGODDS, (er + dr) & mask, (ec + dc) & mask]
                 else:
                     v = cell_value(pool, table, p, er + dr, ec + dc, shift)
-                if v > l_occ:
-                    if cell_value(pool, table, p, fr + dr, fc + dc, shift) <= l_occ:
-                        if t >= 0:
-                            n = pool[t, HITS, (er + dr) & mask, (ec + dc) & mask]
-                            if n > 0.0:
-                                mx = pool[t, SUM_X, (er + dr) & mask, (ec + dc) & mask] / n
-                                my = pool[t, SUM_Y, (er + dr) & mask, (ec + dc) & mask] / n
-                            else:
-                                mx, my = 0.5, 0.5
-                        else:
-                            mx, my = cell_hit_mean(pool, table, p, er + dr, ec + dc, shift)
-                        cx = x0 + (ec + dc + mx) * res
-                        cy = y0 + (er + dr + my) * res
-                        d2 = (ex - cx) ** 2 + (ey - cy) ** 2
-                        if d2 < best:
-                            best = d2
+                if v <= l_occ:
+                    continue
+                if tf >= 0:
+                    vf = pool[tf, LOGODDS, (fr + dr) & mask, (fc + dc) & mask]
+                else:
+                    vf = cell_value(pool, table, p, fr + dr, fc + dc, shift)
+                if vf > l_occ:
+                    continue
+                if t >= 0:
+                    n = pool[t, HITS, (er + dr) & mask, (ec + dc) & mask]
+                    if n > 0.0:
+                        mx = pool[t, SUM_X, (er + dr) & mask, (ec + dc) & mask] / n
+                        my = pool[t, SUM_Y, (er + dr) & mask, (ec + dc) & mask] / n
+                    else:
+                        mx, my = 0.5, 0.5
+                else:
+                    mx, my = cell_hit_mean(pool, table, p, er + dr, ec + dc, shift)
+                d2 = (gx - (ec + dc + mx)) ** 2 + (gy - (er + dr + my)) ** 2
+                if d2 < best:
+                    best = d2
         if best < 1e300:
-            ll -= best * inv2s_ll
+            ll -= best * inv2s_cells
             hits += 1
         else:
             ll += ll_miss
     return ll, hits
+
+
+@numba.njit(cache=True, nogil=True)
+def _evaluate_shifted(pool, table, p, shift, x0, y0, inv_res, l_occ, bx, by, bth, mount, xs, ys, fxs,
+                      fys, kr, inv2s_cells, ll_miss, out):  # pragma: no cover - jit
+    """:func:`_evaluate`'s log-likelihood at the 9 poses ``(bx + i res, by + k res, bth)``,
+    ``i, k in {-1, 0, 1}``, into ``out[3 (i + 1) + (k + 1)]``.
+
+    A shift by whole cells moves every end point's window and free-space cell by the same
+    cells, so which cells count (occupied, with a free neighbour toward the sensor) and their
+    mean hit points are read once per beam over the ``(2 kernel_size + 3)^2`` union of the
+    nine windows; only the distances differ.
+    """
+    cb, sb = math.cos(bth), math.sin(bth)
+    lx = ((bx + cb * mount[0] - sb * mount[1]) - x0) * inv_res
+    ly = ((by + sb * mount[0] + cb * mount[1]) - y0) * inv_res
+    lth = bth + mount[2]
+    c, s = math.cos(lth), math.sin(lth)
+    kw = kr + 1
+    w = 2 * kw + 1
+    ok = np.empty((w, w), dtype=np.bool_)
+    rx = np.empty((w, w))
+    ry = np.empty((w, w))
+    for j in range(9):
+        out[j] = 0.0
+    mask = (1 << shift) - 1
+    n_tr = table.shape[1]
+    n_tc = table.shape[2]
+    for k in range(xs.shape[0]):
+        gx = lx + c * xs[k] - s * ys[k]
+        gy = ly + s * xs[k] + c * ys[k]
+        ec = int(math.floor(gx))
+        er = int(math.floor(gy))
+        fc = int(math.floor(lx + c * fxs[k] - s * fys[k]))
+        fr = int(math.floor(ly + s * fxs[k] + c * fys[k]))
+        t = -1
+        if er >= kw and ec >= kw:
+            tr = (er - kw) >> shift
+            tc = (ec - kw) >> shift
+            if tr == (er + kw) >> shift and tc == (ec + kw) >> shift:
+                if tr >= n_tr or tc >= n_tc:
+                    for j in range(9):
+                        out[j] += ll_miss
+                    continue
+                t = table[p, tr, tc]
+                if t < 0:
+                    for j in range(9):
+                        out[j] += ll_miss
+                    continue
+        tf = t if (t >= 0 and fr >= kw and fc >= kw and (fr - kw) >> shift == tr and (fr + kw) >> shift == tr
+                   and (fc - kw) >> shift == tc and (fc + kw) >> shift == tc) else -1
+        for a in range(w):
+            dr = a - kw
+            for b in range(w):
+                dc = b - kw
+                if t >= 0:
+                    v = pool[t, LOGODDS, (er + dr) & mask, (ec + dc) & mask]
+                else:
+                    v = cell_value(pool, table, p, er + dr, ec + dc, shift)
+                ok[a, b] = False
+                if v <= l_occ:
+                    continue
+                if tf >= 0:
+                    vf = pool[tf, LOGODDS, (fr + dr) & mask, (fc + dc) & mask]
+                else:
+                    vf = cell_value(pool, table, p, fr + dr, fc + dc, shift)
+                if vf > l_occ:
+                    continue
+                if t >= 0:
+                    n = pool[t, HITS, (er + dr) & mask, (ec + dc) & mask]
+                    if n > 0.0:
+                        mx = pool[t, SUM_X, (er + dr) & mask, (ec + dc) & mask] / n
+                        my = pool[t, SUM_Y, (er + dr) & mask, (ec + dc) & mask] / n
+                    else:
+                        mx, my = 0.5, 0.5
+                else:
+                    mx, my = cell_hit_mean(pool, table, p, er + dr, ec + dc, shift)
+                ok[a, b] = True
+                rx[a, b] = gx - (ec + dc + mx)
+                ry[a, b] = gy - (er + dr + my)
+        for i in range(-1, 2):
+            for kk in range(-1, 2):
+                best = 1e300
+                for a in range(kk + 1, kk + 2 * kr + 2):
+                    for b in range(i + 1, i + 2 * kr + 2):
+                        if ok[a, b]:
+                            d2 = (rx[a, b] + i) ** 2 + (ry[a, b] + kk) ** 2
+                            if d2 < best:
+                                best = d2
+                j = 3 * (i + 1) + (kk + 1)
+                if best < 1e300:
+                    out[j] -= best * inv2s_cells
+                else:
+                    out[j] += ll_miss
+    return out
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -320,13 +452,21 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
     n = predicted.shape[0]
     lat = np.empty((27, 3))
     lp = np.empty(27)
+    inv_res = 1.0 / res
+    inv2s = inv2s_ll * res * res
+    cx_ = xs * inv_res
+    cy_ = ys * inv_res
+    fx_ = (xs - free_delta * ux) * inv_res
+    fy_ = (ys - free_delta * uy) * inv_res
+    cell_steps = abs(dxy * inv_res - 1.0) < 1e-9
+    shifted = np.empty((3, 9))
     for p in range(n):
         nx, ny, nt = nominal[p, 0], nominal[p, 1], nominal[p, 2]
         # hill climbing on log tau from the predicted pose (GMapping's ScanMatcher::optimize)
         px, py, pth = predicted[p, 0], predicted[p, 1], predicted[p, 2]
-        ll, _ = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, px, py, pth, mount, xs, ys, ux,
-                          uy, free_delta, kr, inv2s_ll, ll_miss)
-        cur = ll + _log_prior(px, py, pth, nx, ny, nt, motion_sd)
+        cur_ll, cur_hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, px, py, pth, mount,
+                                     cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, -math.inf)
+        cur = cur_ll + _log_prior(px, py, pth, nx, ny, nt, motion_sd)
         ld = lstep
         ad = astep
         refinement = 0
@@ -336,6 +476,7 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
             rounds += 1
             bx, by, bt = px, py, pth
             best = cur
+            best_ll, best_hits = cur_ll, cur_hits
             chosen = -1
             for move in range(6):
                 if move == back:
@@ -353,45 +494,56 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
                     ct += ad
                 else:
                     ct -= ad
-                ll, _ = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, cx, cy, ct, mount, xs, ys,
-                                  ux, uy, free_delta, kr, inv2s_ll, ll_miss)
-                sc = ll + _log_prior(cx, cy, ct, nx, ny, nt, motion_sd)
-                if sc > best:
+                prior = _log_prior(cx, cy, ct, nx, ny, nt, motion_sd)
+                # a pose whose likelihood falls below ``best - prior`` cannot win: stop there
+                ll, hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, cx, cy, ct, mount,
+                                     cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, best - prior)
+                sc = ll + prior
+                if hits >= 0 and sc > best:
                     best = sc
+                    best_ll, best_hits = ll, hits
                     bx, by, bt = cx, cy, ct
                     chosen = move
             if best > cur:
                 px, py, pth = bx, by, bt
                 cur = best
+                cur_ll, cur_hits = best_ll, best_hits
                 back = chosen ^ 1  # moves come in opposite pairs (0, 1), (2, 3), (4, 5)
             else:
                 ld *= 0.5
                 ad *= 0.5
                 refinement += 1
                 back = -1
-        _, hits = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, px, py, pth, mount, xs, ys,
-                            ux, uy, free_delta, kr, inv2s_ll, ll_miss)
-        if hits < min_hits:
+        if cur_hits < min_hits:
             qx, qy, qt = predicted[p, 0], predicted[p, 1], predicted[p, 2]
             out_pose[p, 0] = qx
             out_pose[p, 1] = qy
             out_pose[p, 2] = qt
-            ll, _ = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, qx, qy, qt, mount, xs, ys,
-                              ux, uy, free_delta, kr, inv2s_ll, ll_miss)
+            ll, _ = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, qx, qy, qt, mount,
+                              cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, -math.inf)
             out_loglik[p] = ll
             out_matched[p] = False
             continue
         # tau(x) = p(z | m, x) p(x | x_prev, u) on the lattice around the mode
         j = 0
         top = -1e300
+        if cell_steps:  # the lattice steps by one cell: 3 shifted evaluations of 9 poses each
+            for m in range(-1, 2):
+                _evaluate_shifted(pool, table, p, shift, x0, y0, inv_res, l_occ, px, py,
+                                  pth + m * dth, mount, cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, shifted[m + 1])
         for i in range(-1, 2):
             for k in range(-1, 2):
                 for m in range(-1, 2):
                     qx = px + i * dxy
                     qy = py + k * dxy
                     qt = pth + m * dth
-                    ll, _ = _evaluate(pool, table, p, shift, x0, y0, res, l_occ, qx, qy, qt, mount, xs,
-                                      ys, ux, uy, free_delta, kr, inv2s_ll, ll_miss)
+                    if i == 0 and k == 0 and m == 0:
+                        ll = cur_ll  # the mode itself, scored by the climb
+                    elif cell_steps:
+                        ll = shifted[m + 1, 3 * (i + 1) + (k + 1)]
+                    else:
+                        ll, _ = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, qx, qy, qt,
+                                          mount, cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, -math.inf)
                     lat[j, 0] = i * dxy
                     lat[j, 1] = k * dxy
                     lat[j, 2] = m * dth
@@ -467,8 +619,11 @@ class RbpfSlam:
     -----
     The ``map`` frame is the ``odom`` frame of the first scan: the first scan's
     ``map_T_base`` is its ``odom_T_base``. Per filter step and particle the cost is one
-    hill-climbing match (about 50-100 score evaluations of ``<= max_beams`` beams over a
-    ``(2 kernel_size + 1)^2`` window) plus 27 lattice evaluations and the ray tracing.
+    hill-climbing match (about 75 score evaluations of ``<= max_beams`` beams over a
+    ``(2 kernel_size + 1)^2`` window; a candidate stops as soon as its partial score can no
+    longer beat the best, since every beam's term is <= 0), the 27 lattice evaluations (with
+    the default one-cell lattice step, 3 passes that read each beam's cells once for the 9
+    shifts) and the ray tracing of the beams within the usable range.
 
     Examples
     --------
@@ -583,7 +738,7 @@ class RbpfSlam:
         no_return = scan.no_return_mask()
         r = scan.ranges
         a = scan.angles
-        usable = scan.range_max if o.max_range is None else min(o.max_range, scan.range_max)
+        usable = o.usable_range(scan.range_max)
         clear = min(scan.range_max, 10.0) if o.max_clear_range is None else o.max_clear_range
         with np.errstate(invalid="ignore"):
             hit = valid & (r < usable)
