@@ -93,6 +93,23 @@ def run_one(name: str, seed: int, folder: str) -> dict:
             "simulated_s": report["simulated_s"], "wall_time_s": report["wall_time_s"]}
 
 
+def table(rows: list[dict], seeds: int, info: dict) -> list[str]:
+    """The Markdown table of ``rows``: outcomes, median simulated time, and collisions (the
+    simulator's blocked physics steps, summed over the seeds, and in how many runs)."""
+    kinds = ["succeeded", "gave up", "sensor failed", "timed out"]
+    kinds = [k for k in kinds if any(k in r["outcomes"] for r in rows)]
+    lines = [f"Landmark mission in nao-three-landmarks under injected faults, {seeds} seeds each "
+             f"(`python benchmarks/faults.py --seeds {seeds}`)", "",
+             "| fault | " + " | ".join(kinds) + " | median simulated time | collision steps (runs) |",
+             "|---|" + "---:|" * len(kinds) + "---:|---:|"]
+    for r in rows:
+        bumps = [run["bumps"] for run in r["runs"]]
+        lines.append(f"| {r['what']} | " + " | ".join(str(r["outcomes"].get(k, 0)) for k in kinds)
+                     + f" | {r['simulated_s_median']:.0f} s | {sum(bumps)} ({sum(b > 0 for b in bumps)}) |")
+    lines += ["", "Machine: " + ", ".join(f"{k}: {v}" for k, v in info.items()) + "."]
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
@@ -129,16 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     info = machine()
     write_result(args.out, {"benchmark": "faults", "scene": "nao-three-landmarks", "rows": rows, "glass": GLASS,
                             "machine": info})
-    kinds = ["succeeded", "gave up", "sensor failed", "timed out"]
-    kinds = [k for k in kinds if any(k in r["outcomes"] for r in rows)]
-    lines = [f"Landmark mission in nao-three-landmarks under injected faults, {args.seeds} seeds each "
-             f"(`python benchmarks/faults.py --seeds {args.seeds}`)", "",
-             "| fault | " + " | ".join(kinds) + " | median simulated time |",
-             "|---|" + "---:|" * len(kinds) + "---:|"]
-    for r in rows:
-        lines.append(f"| {r['what']} | " + " | ".join(str(r["outcomes"].get(k, 0)) for k in kinds)
-                     + f" | {r['simulated_s_median']:.0f} s |")
-    lines += ["", "Machine: " + ", ".join(f"{k}: {v}" for k, v in info.items()) + "."]
+    lines = table(rows, args.seeds, info)
     with atomic_path(args.out.with_suffix(".md")) as tmp_md:
         Path(tmp_md).write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))

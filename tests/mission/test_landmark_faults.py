@@ -3,6 +3,8 @@ a dead sensor ends the run with a clear reason."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,40 @@ def test_a_dead_laser_ends_the_mission_with_the_reason(run_landmark_mission):
 def test_timeouts_are_validated():
     with pytest.raises(ValueError):
         LandmarkMissionConfig(sensor_timeout=0)
+
+
+def test_isolated_returns_are_not_confirmed():
+    from seeknav.mission.landmark import confirmed_returns
+    from seeknav.sensors.laser import LaserScan
+
+    ranges = np.full(40, 2.0)
+    ranges[5] = 0.6  # a short echo in the middle of the wall
+    ranges[20:23] = 0.9  # a real object: three beams that agree
+    ranges[30] = 1.2  # an echo next to a dropout
+    ranges[31] = np.inf
+    ranges[35], ranges[36] = 0.0, np.nan  # invalid readings
+    scan = LaserScan(ranges, angle_min=-0.1, angle_increment=0.00614, range_min=0.02, range_max=4.0)
+    ok = confirmed_returns(scan)
+    assert ok.dtype == bool and ok.shape == ranges.shape
+    assert not ok[[5, 30, 31, 35, 36]].any()
+    assert ok[20:23].all() and ok[4] and ok[6] and ok[29] and ok[32]
+    assert ok.sum() == 35
+    # the geometry decides, not the beam index: the same wall seen from farther still holds
+    assert confirmed_returns(scan.with_ranges(np.where(np.isfinite(ranges) & (ranges > 0), 3.9, ranges)))[[5, 20]].all()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_spurious_echoes_neither_block_the_way_nor_fake_an_arrival(run_landmark_mission, seed):
+    """2 % of beams short spurious echoes (a dozen in every scan). Taken at face value they made
+    nearly every corridor ahead look blocked, so the robot found no way around F1's poster and
+    pushed against its edge while odometry "walked" on to F2 (seed 0: 916 blocked steps, F2
+    "reached" 2.55 m away). Filtered for the corridor check alone, they were still the only
+    returns along the bearing of B beyond the laser's reach and put B within the safe distance
+    (seed 1: "arrived" 4.2 m away). Returns that no neighbouring beam confirms are dropped from
+    the scan the mission reads."""
+    mission, _, sim, _ = run_landmark_mission(nao_with("laser: {spurious_prob: 0.02}"), seed, max_time=150.0)
+    assert sim.truth.faults()["spurious_beams"] > 5000
+    assert mission.status == "succeeded" and mission.visited == ["F1", "F2", "B"]
+    assert sim.truth.bumps() == 0
+    truth, b = sim.truth.pose(), sim.world.poster("B").center
+    assert abs(math.hypot(b[0] - truth.x, b[1] - truth.y) - 0.30) < 0.06  # it stopped at B for real

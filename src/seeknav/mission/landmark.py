@@ -12,7 +12,9 @@ back landmark. Every action is spoken.
 Broken sensor data is waited out, never taken for an answer: a camera frame that cannot show
 anything (black or overexposed: nearly every pixel clipped at 0 or 255) is skipped rather than
 read as "no object", and a landmark is located only with a scan taken with its frame (a lost
-scan means waiting for the next). A camera or a laser that gives nothing usable for
+scan means waiting for the next). A laser return that no neighbouring beam confirms (a
+spurious echo is one beam) is read as invalid, so it neither blocks the way nor locates a
+landmark (:func:`confirmed_returns`). A camera or a laser that gives nothing usable for
 ``sensor_timeout`` seconds ends the mission with a clear reason.
 
 :class:`LandmarkMission` uses only the :class:`~seeknav.robot.Robot` interface, never ground
@@ -45,7 +47,7 @@ from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
 __all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES",
-           "frame_is_informative"]
+           "frame_is_informative", "confirmed_returns"]
 
 Status = Literal["running", "succeeded", "failed"]
 Look = Callable[["CameraFrame", Sequence[str]], tuple["Features | None", list[tuple[str, "Detection"]]]]
@@ -96,6 +98,47 @@ def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: floa
     """
     clipped = np.count_nonzero((image <= dark) | (image >= bright))
     return bool(clipped <= max_clipped_fraction * image.size)
+
+
+def confirmed_returns(scan: LaserScan, *, max_gap: float = 0.20) -> NDArray[np.bool_]:
+    """The valid readings of a scan that a neighbouring beam confirms.
+
+    Anything solid enough to walk into is seen by several consecutive beams (0.35 degrees apart
+    on a URG-04LX: 6 mm at 1 m), so the end point of at least one neighbouring beam lies close
+    to it. A spurious echo (dust, a reflection, a mixed pixel) is a single beam at a random
+    range short of the truth: no neighbour confirms it. ``max_gap`` is the segmentation's break
+    distance (the humanoid paper's delta = 20 cm): an unconfirmed return would be a segment of
+    one point there, dropped as noise.
+
+    Parameters
+    ----------
+    scan
+        The scan, ``N`` beams.
+    max_gap
+        Largest distance, metres, between the end points of two neighbouring beams that confirm
+        each other.
+
+    Returns
+    -------
+    ``(N,)`` bool
+        True for valid readings with a valid neighbouring beam whose end point is within
+        ``max_gap``; False for isolated returns and invalid readings.
+
+    Examples
+    --------
+    >>> ranges = np.full(9, 2.0); ranges[4] = 0.7  # one short echo in a wall
+    >>> scan = LaserScan(ranges, angle_min=0.0, angle_increment=0.006, range_min=0.02, range_max=4.0)
+    >>> confirmed_returns(scan).astype(int)
+    array([1, 1, 1, 1, 0, 1, 1, 1, 1])
+    """
+    ends, valid = scan.points_with_mask()
+    confirmed = np.zeros(valid.shape, dtype=bool)
+    if valid.size >= 2:
+        with np.errstate(invalid="ignore"):
+            near = np.hypot(*(ends[1:] - ends[:-1]).T) <= max_gap  # NaN (an invalid beam): False
+        confirmed[:-1] |= near
+        confirmed[1:] |= near
+    return confirmed & valid
 
 
 @dataclass(frozen=True, slots=True)
@@ -337,7 +380,10 @@ class LandmarkMission(TracedMission):
         now = self.robot.now()
         scan = self.robot.latest_scan()
         if scan is not None:
-            self._scan = scan
+            # isolated returns (spurious echoes) read as invalid: no corridor, landmark fix or
+            # map line is built on one beam
+            isolated = scan.valid_mask() & ~confirmed_returns(scan)
+            self._scan = scan.with_ranges(np.where(isolated, np.nan, scan.ranges)) if isolated.any() else scan
             self._last_scan_time = now
         frame = self.robot.latest_image()
         if frame is not None:
@@ -583,7 +629,10 @@ class LandmarkMission(TracedMission):
         corridor of the robot's width is free for the next stretch, from the latest scan.
 
         Points near the landmark itself (within ``safe_distance`` of the way's end) do not
-        block: the robot walks up to it.
+        block: the robot walks up to it. Isolated returns (:func:`confirmed_returns`) are
+        already gone from the scan: a spurious echo is one beam, and with a few in every scan
+        nearly every corridor would look blocked, which left the robot no free heading to walk
+        around what is really there.
         """
         if self._scan is None:
             return bearing
