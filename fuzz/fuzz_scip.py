@@ -12,7 +12,8 @@ with _common.instrumented(__name__):
 _GD = None
 
 
-def _decode(frame: bytes) -> None:
+def decode(frame: bytes) -> None:
+    """Parse one frame as the driver does (also used by tests/robustness/test_fuzz_parsers.py)."""
     response = scip.parse_response(frame)
     if response.command in scip.INFO_COMMANDS:
         scip.parse_info(response)
@@ -27,7 +28,7 @@ def TestOneInput(data: bytes) -> None:
     global _GD
     if _GD is None:
         _GD = scip.distance_command(start=44, end=725)
-    _common.expect(lambda: _decode(data), errors=(ScipError,))
+    _common.expect(lambda: decode(data), errors=(ScipError,))
     # the same bytes as a stream: cut into frames, each looked up as the answer to a GD
     buf = scip.FrameBuffer()
     buf.feed(data)

@@ -37,7 +37,21 @@ from seeknav.drivers.errors import ScipError
 from seeknav.errors import BadInput, ConfigError
 from seeknav.geometry import Pose2
 from seeknav.robot import Odometry
-from seeknav.sensors.laser import HOKUYO_URG04LX, sick_lms_for_beams
+from seeknav.sensors.laser import HOKUYO_URG04LX
+
+
+def _fuzz_harness(name: str):
+    """An atheris harness of ``fuzz/`` as a plain module (atheris is not needed to import it):
+    the hypothesis fuzzers start from the same seed files the coverage-guided ones do."""
+    import importlib
+    import sys
+
+    folder = str(Path(__file__).resolve().parents[2] / "fuzz")
+    sys.path.insert(0, folder)
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(folder)
 
 # SEEKNAV_FUZZ_EXAMPLES=N: a deeper, randomized local run (N inputs per fuzzer and new ones each run)
 DEEP = int(os.environ.get("SEEKNAV_FUZZ_EXAMPLES", "0"))
@@ -212,25 +226,11 @@ def test_a_missing_or_nan_scenario_field_names_its_field(path):
 
 
 # ------------------------------------------------------------------------------------ CARMEN
-from seeknav.io.carmen import format_flaser, format_odom, read_carmen  # noqa: E402
+from seeknav.io.carmen import read_carmen  # noqa: E402
 from seeknav.io.laserlog import read_laser_log  # noqa: E402
 
 
-def _carmen_seed() -> str:
-    rng = np.random.default_rng(0)
-    lines = ["PARAM robot_front_laser_max 50.0 0 h 0", "PARAM robot_frontlaser_offset 0.1 0 h 0"]
-    spec = sick_lms_for_beams(180)
-    for k in range(3):
-        stamp = 1.0 + k
-        odom = Pose2(0.1 * k, 0.0, 0.01 * k)
-        lines.append(format_odom(Odometry(stamp=stamp, odom_T_base=odom, v=0.1, w=0.0)))
-        scan = spec.scan(rng.uniform(0.5, 10.0, 180), stamp=stamp)
-        lines.append(format_flaser(scan, odom, odom))
-    lines.append("ROBOTLASER1 0 -1.5708 3.14159 0.0174533 50 0.01 0 5 1 2 3 4 5 0 0 0 0 0 0 0 0 0 0 0 0 3.5 h 3.5")
-    return "\n".join(lines) + "\n"
-
-
-CARMEN = _carmen_seed()
+CARMEN = _fuzz_harness("fuzz_carmen").carmen_text()
 
 
 def _read_all(log) -> int:
@@ -306,20 +306,10 @@ def test_fuzz_carmen_real_seed(work, intel_head, data):
 
 
 # ------------------------------------------------------------------------------------ Mines
-from seeknav.io.mines import format_mines_line, read_mines  # noqa: E402
+from seeknav.io.mines import read_mines  # noqa: E402
 
 
-def _mines_seed() -> str:
-    rng = np.random.default_rng(1)
-    lines = []
-    for k in range(2):
-        r = rng.uniform(0.1, 4.0, HOKUYO_URG04LX.n_beams)
-        r[::50] = np.inf
-        lines.append(format_mines_line(0.1 * k, 10 * k, 12 * k, r))
-    return "\n".join(lines) + "\n"
-
-
-MINES = _mines_seed()
+MINES = _fuzz_harness("fuzz_mines").mines_text()
 
 
 @FUZZ
@@ -571,12 +561,7 @@ _ECHO = b"GD0044072501"
 _GOOD_FRAME = scip.encode_distance(_ECHO, "00", 1234, np.arange(682) * 5 + 20, encoding=3).rstrip(b"\n")
 
 
-def _decode_frame(frame: bytes) -> None:
-    response = scip.parse_response(frame)
-    if response.command in scip.INFO_COMMANDS:
-        scip.parse_info(response)
-    else:
-        scip.decode_distance(response, encoding=3 if response.command in ("GD", "MD") else 2)
+_decode_frame = _fuzz_harness("fuzz_scip").decode
 
 
 @settings(FUZZ, max_examples=DEEP or 400)
