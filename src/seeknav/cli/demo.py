@@ -70,7 +70,7 @@ def run_landmark_mission(
     from seeknav.errors import BadInput
     from seeknav.io.atomic import atomic_path, write_json_atomic
     from seeknav.io.foxglove import FoxgloveMcapWriter, ImageDetection, RobotRecorder, foxglove_available
-    from seeknav.mission.landmark import Landmark, LandmarkMission, LandmarkMissionConfig
+    from seeknav.mission.landmark import LandmarkMission, LandmarkMissionConfig, train_landmarks
     from seeknav.mission.speech import make_speaker
     from seeknav.mission.trace import TraceEvent
     from seeknav.sim.scenario import load_scenario
@@ -80,7 +80,6 @@ def run_landmark_mission(
     from seeknav.viz.matches import draw_matches
     from seeknav.viz.world import save_figure
     from seeknav.vision.features import create_method
-    from seeknav.vision.recognition import FeatureRecognizer, train_object_model
 
     scenario = load_scenario(scenario_name)
     if scenario.robot.camera is None:
@@ -98,11 +97,7 @@ def run_landmark_mission(
         # the robot's walk calibration: the drift its walk engine is known to have
         config = LandmarkMissionConfig(walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m)
     # training: the robot is given one image of each landmark (the posters' textures)
-    landmarks = [
-        Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng, name=p.name),
-                                                   min_score=config.min_score))
-        for p in trained
-    ]
+    landmarks = train_landmarks(trained, method=method, rng=rng, min_score=config.min_score)
     speaker = make_speaker(out / "speech", aloud=aloud, echo=echo)
     fox = FoxgloveMcapWriter(out / "run.mcap") if foxglove_available() else None
     recorder = RobotRecorder(fox)

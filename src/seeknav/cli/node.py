@@ -144,7 +144,10 @@ def _run_component(args: argparse.Namespace, node, stopping: threading.Event) ->
         from seeknav.vision.features import create_method
 
         rng = np.random.default_rng(seed)
-        recognizers = train_landmark_recognizers(scenario, method=args.method, rng=rng, min_score=args.min_score)
+        from seeknav.mission.landmark import train_landmarks
+
+        landmarks = train_landmarks(scenario.world.posters, method=args.method, rng=rng, min_score=args.min_score)
+        recognizers = {lm.name: lm.recognizer for lm in landmarks}
         service = RecognizerService(recognizers, create_method(args.method), rng=rng)
         serve_recognizer(node, service, log=_log, stop=stopping.is_set)
         return 0
@@ -153,14 +156,3 @@ def _run_component(args: argparse.Namespace, node, stopping: threading.Event) ->
     report = run_mission_node(node, scenario, out=Path(args.out), max_time=args.max_time,
                               echo=None if args.quiet else _log, log=_log)
     return 0 if report["success"] else 1
-
-
-def train_landmark_recognizers(scenario, *, method: str, rng, min_score: int) -> dict:
-    """One recognizer per forward and back landmark, trained on its poster's image (as ``seeknav demo`` trains)."""
-    from seeknav.vision.recognition import FeatureRecognizer, train_object_model
-
-    return {
-        p.name: FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng, name=p.name),
-                                  min_score=min_score)
-        for p in scenario.world.posters if p.role in ("forward", "back")
-    }

@@ -46,7 +46,7 @@ from seeknav.slam.target import locate_target
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
-__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES",
+__all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES", "train_landmarks",
            "frame_is_informative", "confirmed_returns"]
 
 Status = Literal["running", "succeeded", "failed"]
@@ -240,6 +240,21 @@ class Landmark:
     name: str
     role: Role
     recognizer: FeatureRecognizer | None = None
+
+
+def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator, min_score: int) -> list[Landmark]:
+    """One recognizer per forward and back landmark, each trained on its poster's one image.
+
+    ``posters`` are anything with ``name``, ``role`` and ``texture`` (a scenario's posters);
+    the models are trained in order from ``rng``, so a run with the same seed repeats.
+    """
+    from seeknav.vision.recognition import train_object_model
+
+    return [
+        Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng,
+                                                                      name=p.name), min_score=min_score))
+        for p in posters if p.role in ("forward", "back")
+    ]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
