@@ -70,8 +70,11 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
     files: list[Any] = []
     events: list[dict[str, Any]] = []
 
+    for stale in ("mission.json", "truth.json"):  # a rerun into the same folder never reads the last run's
+        (out / stale).unlink(missing_ok=True)
+
     def start(component: str, *extra: str) -> subprocess.Popen:
-        f = open(logs / f"{component}.log", "a")
+        f = open(logs / f"{component}.log", "a" if component in procs else "w")  # a restart appends
         files.append(f)
         proc = subprocess.Popen(_node_command(component, *common, *extra), stdout=f, stderr=subprocess.STDOUT,
                                 env=env, start_new_session=True)
