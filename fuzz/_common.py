@@ -82,6 +82,11 @@ def scratch() -> Path:
     return _SCRATCH
 
 
+def read_all(records) -> int:
+    """Read a log to its end (a parser's errors come while iterating); the record count."""
+    return sum(1 for _ in records)
+
+
 def put(name: str, data: bytes) -> Path:
     """Write ``data`` to ``name`` in the scratch folder (replacing what an earlier input left)."""
     path = scratch() / name

@@ -8,18 +8,14 @@ with _common.instrumented(__name__):
     from seeknav.io.carmen import read_carmen
 
 
-def _read_all(log) -> int:
-    return sum(1 for _ in log)
-
-
 PARSER = 'CARMEN log (`read_carmen`, raising and `on_error="skip"`)'
 """What this harness fuzzes (for the results table)."""
 
 def TestOneInput(data: bytes) -> None:
     path = _common.put("fuzz.log", data)
-    _common.expect(lambda: _read_all(read_carmen(path)), source=path)
+    _common.expect(lambda: _common.read_all(read_carmen(path)), source=path)
     # skipping: a bad line is counted, never raised; a file-level problem is still BadInput
-    _common.expect(lambda: _read_all(read_carmen(path, on_error="skip")), source=path)
+    _common.expect(lambda: _common.read_all(read_carmen(path, on_error="skip")), source=path)
 
 
 def carmen_text() -> str:

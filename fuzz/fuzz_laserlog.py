@@ -22,7 +22,7 @@ def TestOneInput(data: bytes) -> None:
     path = _common.put(name, data[1:])
     source = path.parent if name == "metadata.yaml" else path  # a bag is named by its folder
     try:
-        _common.expect(lambda: sum(1 for _ in read_laser_log(path)), source=source)
+        _common.expect(lambda: _common.read_all(read_laser_log(path)), source=source)
     finally:
         path.unlink()  # a metadata.yaml left behind would make the next .log a "bag"
 

@@ -8,17 +8,13 @@ with _common.instrumented(__name__):
     from seeknav.io.mines import read_mines
 
 
-def _read_all(log) -> int:
-    return sum(1 for _ in log)
-
-
 PARSER = 'Mines URG `.dat` (`read_mines`, raising and skipping)'
 """What this harness fuzzes (for the results table)."""
 
 def TestOneInput(data: bytes) -> None:
     path = _common.put("fuzz.dat", data)
-    _common.expect(lambda: _read_all(read_mines(path)), source=path)
-    _common.expect(lambda: _read_all(read_mines(path, on_error="skip")), source=path)
+    _common.expect(lambda: _common.read_all(read_mines(path)), source=path)
+    _common.expect(lambda: _common.read_all(read_mines(path, on_error="skip")), source=path)
 
 
 def mines_text() -> str:

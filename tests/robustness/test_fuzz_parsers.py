@@ -233,8 +233,7 @@ from seeknav.io.laserlog import read_laser_log  # noqa: E402
 CARMEN = _fuzz_harness("fuzz_carmen").carmen_text()
 
 
-def _read_all(log) -> int:
-    return sum(1 for _ in log)
+_read_all = _fuzz_harness("_common").read_all
 
 
 @FUZZ
