@@ -53,10 +53,10 @@ class RobotDescription:
 
     @classmethod
     def of_scenario(cls, scenario: Any) -> "RobotDescription":
-        from seeknav.sim.simulator import Simulation
-
-        robot = Simulation(scenario, seed=0).robot
-        return cls(robot.kind, robot.laser_spec, robot.base_T_laser, robot.camera)
+        """The robot section of a scenario (no world, no simulator)."""
+        robot = scenario.robot
+        return cls(robot.kind, robot.laser.spec, robot.laser.base_T_laser,
+                   None if robot.camera is None else robot.camera.camera)
 
 
 def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = None, idle_timeout: float = 60.0,
