@@ -312,7 +312,6 @@ class Node:
         fqn = self.resolve(name)
         store = typestore()
         key = keys.topic_key(self.context.settings.domain_id, fqn, request_type)
-        _, token = self._announce("SS", fqn, request_type, DEFAULT_QOS)
         lock = threading.Lock()
 
         def on_query(query: Any) -> None:
@@ -332,6 +331,9 @@ class Node:
             query.reply(key, bytes(store.serialize_cdr(reply, reply_type)))
 
         queryable = self.context.session.declare_queryable(key, on_query, complete=True)
+        # The token goes out after the queryable: a client that waits for the token must find
+        # the queryable routed when it calls.
+        _, token = self._announce("SS", fqn, request_type, DEFAULT_QOS)
         self._entities.append((queryable, token))
         return queryable
 
@@ -488,10 +490,15 @@ class ServiceClient:
         from seeknav.io.ros_msgs import typestore
 
         store = typestore()
-        payload = store.serialize_cdr(request, self.request_type)
-        replies = self.node.context.session.get(self.key, payload=bytes(payload), timeout=timeout)
-        for reply in replies:
-            if reply.ok is not None:
-                return store.deserialize_cdr(bytes(reply.ok.payload.to_bytes()), self.reply_type)
-            raise SeeknavError(f"{self.name}: {bytes(reply.err.payload.to_bytes()).decode(errors='replace')}")
+        payload = bytes(store.serialize_cdr(request, self.request_type))
+        deadline = time.monotonic() + timeout
+        # A query that no queryable matches ends at once with no reply; that happens while a
+        # server's declaration is still on its way (a node just started or restarted), so the
+        # call asks again until its time is up.
+        while (left := deadline - time.monotonic()) > 0:
+            for reply in self.node.context.session.get(self.key, payload=payload, timeout=left):
+                if reply.ok is not None:
+                    return store.deserialize_cdr(bytes(reply.ok.payload.to_bytes()), self.reply_type)
+                raise SeeknavError(f"{self.name}: {bytes(reply.err.payload.to_bytes()).decode(errors='replace')}")
+            time.sleep(min(0.02, max(deadline - time.monotonic(), 0.0)))
         raise NodeUnavailable(f"{self.name}: no answer within {timeout:g} s (is its node running?)")
