@@ -10,9 +10,17 @@ One text line per scan, whitespace-separated integers::
 The ranges are read with the :data:`~seeknav.sensors.laser.HOKUYO_URG04LX` geometry
 (682 beams, 360/1024 degrees apart, counter-clockwise from -119.5 degrees); 0 becomes
 ``+inf`` (no return, REP 117). The encoder counts become differential-drive odometry with
-the robot's wheel parameters (:class:`WheelParameters`; the defaults are the ones the data's
-source states: 77 mm wheels, half wheel base 165 mm, 2000 counts per half wheel turn, the
-laser 145 mm ahead of the wheel axis). The first scan's odometry is the origin.
+the robot's wheel parameters (:class:`WheelParameters`; the defaults are the data's source's:
+77 mm wheels, half wheel base 165 mm, the laser 145 mm ahead of the wheel axis). The first
+scan's odometry is the origin.
+
+Encoder counts: the source converts counts to wheel angle as ``counts * 180 / 2000`` degrees
+but then moves the robot by ``r (phi_l + phi_r)`` and turns it by ``r (phi_r - phi_l) / b``
+(BreezySLAM's ``WheeledVehicle.computePoseChange``), twice the textbook
+``r (phi_l + phi_r) / 2`` and ``r (phi_r - phi_l) / (2 b)``. The two agree with 2000 counts
+per *whole* wheel turn, which is what :class:`WheelParameters` uses with the textbook
+formulas. The scans say the same: with 2000 counts per half turn, the scan-matched path of
+``exp2.dat`` is 1.9 times as long as the odometry's and turns 2.1 times as much.
 
 References
 ----------
@@ -60,14 +68,15 @@ class WheelParameters:
     half_axle
         Half the distance between the wheels, metres.
     rad_per_tick
-        Wheel rotation per encoder count, radians.
+        Wheel rotation per encoder count, radians (the default: 2000 counts per turn, see the
+        module docstring).
     laser_x
         Forward offset of the laser from the wheel axis, metres.
     """
 
     wheel_radius: float = 0.077
     half_axle: float = 0.165
-    rad_per_tick: float = math.radians(180.0 / 2000.0)
+    rad_per_tick: float = 2.0 * math.pi / 2000.0
     laser_x: float = 0.145
 
     def __post_init__(self) -> None:
