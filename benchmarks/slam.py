@@ -22,8 +22,16 @@ previous base frame, ``d = hypot(dx, dy)``; one ``numpy`` Generator seeded by ``
                                                                   TH_NOISE_M = 0.5 deg per sqrt(m),
                                                                   TH_NOISE_RAD = 2 deg per sqrt(rad)
 
+Every trajectory (the reference, the corrupted odometry, seeknav's) is also judged without a
+reference by :func:`seeknav.slam.metrics.revisit_consistency`: each scan's points (within
+8 m) against the scans taken within 5 m of it after at least 10 m of travel, as placed by the
+trajectory; the median point-to-surface distance and the share within 3 cm. Where seeknav's
+trajectory is more consistent at revisited places than the reference, the reference's own
+error bounds how closely any estimate can agree with it.
+
 The Mines URG-04LX log (raw wheel odometry, no reference) gives the map picture
-(``results/slam.mines.png``) and the loop closures found. The pose graphs ``intel.g2o`` and
+(``results/slam.mines.png``), the loop closures found and the consistency at revisited places
+of the odometry and of seeknav's trajectory. The pose graphs ``intel.g2o`` and
 ``CSAIL.g2o`` give the back end's final chi-square and time beside GTSAM's plain
 Levenberg-Marquardt (the rows of ``benchmarks/posegraph.py``).
 
@@ -59,7 +67,7 @@ from seeknav.io.atomic import write_text_atomic  # noqa: E402
 from seeknav.io.carmen import format_flaser  # noqa: E402
 from seeknav.io.laserlog import read_laser_log  # noqa: E402
 from seeknav.io.tum import read_tum  # noqa: E402
-from seeknav.slam.metrics import evaluate_trajectory  # noqa: E402
+from seeknav.slam.metrics import evaluate_trajectory, revisit_consistency  # noqa: E402
 
 RADISH = ("intel", "acapulco", "belgioioso", "csail", "freiburg-101", "orebro", "seattle")
 NOISE = {
@@ -103,7 +111,19 @@ def write_corrupted_log(name: str, path: Path, rng: np.random.Generator, max_sca
     for r, o in zip(recs, odo):
         lines.append(format_flaser(r.scan, r.logged_pose @ r.base_T_laser, o))
     write_text_atomic(path, "\n".join(lines) + "\n")
-    return ref, odo
+    return ref, odo, _base_points(recs)
+
+
+def _base_points(recs) -> list[np.ndarray]:
+    return [r.base_T_laser.transform_points(r.scan.points()) for r in recs]
+
+
+def _consistency(points: list[np.ndarray], poses: list[Pose2]) -> dict:
+    """:func:`revisit_consistency` with the module docstring's settings, as a report row."""
+    rc = revisit_consistency(points, poses, min_travel=10.0, radius=5.0, max_range=8.0)
+    return {"median_cm": 100 * rc.distance_m.median, "mean_cm": 100 * rc.distance_m.mean,
+            "within_3cm": rc.within_3cm, "matched_fraction": rc.matched_fraction, "points": rc.points,
+            "scans": rc.scans}
 
 
 def _errors(estimate, reference, seed: int) -> dict:
@@ -129,7 +149,8 @@ def _in_child(*args) -> tuple[dict, float]:
         return pool.submit(_run_in_child, *args).result()
 
 
-def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int) -> tuple[dict, dict, float]:
+def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int,
+                points: list[np.ndarray]) -> tuple[dict, dict, float]:
     """One ``run_slam`` in its own process (so that its peak memory is its own): its report,
     the errors of its trajectory and the process CPU time per scan of the whole call (reading,
     SLAM and writing the outputs; less sensitive than the wall time to other work on a
@@ -138,19 +159,20 @@ def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int) 
     _, est = read_tum(out / "trajectory.tum")
     if len(est) != len(ref):
         raise RuntimeError(f"{log.name} ({method}): {len(est)} poses for {len(ref)} scans")
-    return report, _errors(est, ref, seed), 1e3 * cpu / len(ref)
+    return report, {**_errors(est, ref, seed), "revisits": _consistency(points, est)}, 1e3 * cpu / len(ref)
 
 
 def run_radish(name: str, seed: int, work: Path, max_scans: int | None, gmapping: bool) -> dict:
     rng = np.random.default_rng([seed, RADISH.index(name) if name in RADISH else 99])
     log = work / f"{name}-corrupted.log"
-    ref, odo = write_corrupted_log(name, log, rng, max_scans)
-    report, errors, cpu_ms = _run_method(log, work / name, "graph", ref, seed)
-    row = {"scans": len(ref), "odometry": _errors(odo, ref, seed), "graph": errors,
+    ref, odo, points = write_corrupted_log(name, log, rng, max_scans)
+    report, errors, cpu_ms = _run_method(log, work / name, "graph", ref, seed, points)
+    row = {"scans": len(ref), "odometry": {**_errors(odo, ref, seed), "revisits": _consistency(points, odo)},
+           "reference_revisits": _consistency(points, ref), "graph": errors,
            "ms_per_scan": 1e3 * report["mean_s_per_scan"], "cpu_ms_per_scan": cpu_ms,
            "wall_time_s": report["wall_time_s"], "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"]}
     if gmapping:
-        g_report, g_errors, g_cpu = _run_method(log, work / f"{name}-gmapping", "gmapping", ref, seed)
+        g_report, g_errors, g_cpu = _run_method(log, work / f"{name}-gmapping", "gmapping", ref, seed, points)
         row["gmapping"] = {**g_errors, "particles": GMAPPING_PARTICLES, "ms_per_scan": 1e3 * g_report["mean_s_per_scan"],
                            "cpu_ms_per_scan": g_cpu, "wall_time_s": g_report["wall_time_s"],
                            "peak_memory_mb": g_report["peak_memory_mb"],
@@ -159,11 +181,19 @@ def run_radish(name: str, seed: int, work: Path, max_scans: int | None, gmapping
 
 
 def run_mines(work: Path, max_scans: int | None) -> dict:
-    report, _ = _in_child(data_path("laser", "urg04lx_mines", "exp2.dat"), work / "mines", "graph", 0, max_scans)
+    log = data_path("laser", "urg04lx_mines", "exp2.dat")
+    report, _ = _in_child(log, work / "mines", "graph", 0, max_scans)
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(work / "mines" / "map.png", RESULTS_DIR / "slam.mines.png")
+    recs = list(read_laser_log(log))[:max_scans]
+    _, est = read_tum(work / "mines" / "trajectory.tum")
+    if len(est) != len(recs):
+        raise RuntimeError(f"mines: {len(est)} poses for {len(recs)} scans")
+    points = _base_points(recs)
     return {"scans": report["scans"], "ms_per_scan": 1e3 * report["mean_s_per_scan"],
-            "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"], "map_picture": "slam.mines.png"}
+            "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"], "map_picture": "slam.mines.png",
+            "revisits": {"odometry": _consistency(points, [r.odometry.odom_T_base for r in recs]),
+                         "graph": _consistency(points, est)}}
 
 
 def run_g2o() -> list[dict]:
@@ -209,6 +239,19 @@ def markdown(report: dict) -> str:
             lines.append(f"| {name} | {100 * g['local_m']:.2f} / {g['local_deg']:.2f} | {g['global_m']:.3f} | "
                          f"{g['ate_rmse_m']:.3f} | {g['ms_per_scan']:.1f} | {g['cpu_ms_per_scan']:.1f} | "
                          f"{g['ratio_to_graph']:.2f} | {g['peak_memory_mb']:.0f} |")
+    lines += ["", "## Consistency at revisited places (no reference needed)", "",
+              "Each scan's points against the scans within 5 m after at least 10 m of travel, placed by each "
+              "trajectory: median point-to-surface distance (cm) and share within 3 cm. A trajectory more "
+              "consistent than the reference cannot be expected to agree with the reference better than the "
+              "reference's own error.", "",
+              "| log | reference | corrupted odometry | seeknav graph | seeknav GMapping |", "|---|---|---|---|---|"]
+
+    def cell(c: dict | None) -> str:
+        return "" if c is None else f"{c['median_cm']:.2f} cm / {100 * c['within_3cm']:.1f} %"
+
+    for name, r in report["radish"].items():
+        lines.append(f"| {name} | {cell(r.get('reference_revisits'))} | {cell(r['odometry'].get('revisits'))} | "
+                     f"{cell(r['graph'].get('revisits'))} | {cell(r.get('gmapping', {}).get('revisits'))} |")
     t = report["targets"]
     lines += ["", "ms per scan is wall time inside `run_slam` (SLAM and map building); CPU ms per scan is the "
               "process CPU time of the whole call (reading the log and writing the outputs too), the steadier "
@@ -225,6 +268,10 @@ def markdown(report: dict) -> str:
                   f"{mi['scans']} scans, {mi['ms_per_scan']:.1f} ms per scan, {mi['slam']['keyframes']} keyframes, "
                   f"{mi['slam']['loop_accepted']} loop closures accepted of {mi['slam']['loop_attempts']} tried; "
                   f"map: `{mi['map_picture']}`."]
+        if "revisits" in mi:
+            rv = mi["revisits"]
+            lines += ["", f"Consistency at revisited places: wheel odometry {cell(rv['odometry'])}, "
+                      f"seeknav graph {cell(rv['graph'])} (median distance / share within 3 cm)."]
     if report.get("g2o"):
         lines += ["", "## Back end on the g2o graphs", "",
                   "| graph | nodes / edges | initial chi2 | seeknav chi2 (GNC) | GTSAM LM chi2 | seeknav s | GTSAM LM s |",

@@ -75,3 +75,67 @@ def test_too_few_matches_is_bad_input():
 
     with pytest.raises(BadInput, match="matching stamps"):
         evaluate_trajectory([0.0, 1.0], [Pose2(), Pose2()], [5.0, 6.0], [Pose2(), Pose2()], rng=np.random.default_rng(0))
+
+
+# ---------------------------------------------------------------- consistency at revisited places
+from seeknav.errors import BadInput  # noqa: E402
+from seeknav.sim.raycast import cast_rays  # noqa: E402
+from seeknav.slam.metrics import revisit_consistency  # noqa: E402
+
+
+def _room_loop_scans():
+    """A 14 m x 10 m room around a 6 m x 2 m block, driven round once and 4 m again; noiseless
+    360-beam scans (points in the robot frame) and the true poses."""
+    def box(x0, y0, x1, y1):
+        return [(x0, y0, x1, y0), (x1, y0, x1, y1), (x1, y1, x0, y1), (x0, y1, x0, y0)]
+
+    segs = np.array(box(0, 0, 14, 10) + box(4, 4, 10, 6) + box(1.0, 8.2, 1.6, 8.8), dtype=float)
+    corners = [(2.0, 2.0), (12.0, 2.0), (12.0, 8.0), (2.0, 8.0), (2.0, 2.0), (6.0, 2.0)]
+    poses = []
+    for (x0, y0), (x1, y1) in zip(corners[:-1], corners[1:]):
+        n = int(round(math.hypot(x1 - x0, y1 - y0) / 0.5))
+        poses += [Pose2(x0 + k / n * (x1 - x0), y0 + k / n * (y1 - y0), math.atan2(y1 - y0, x1 - x0)) for k in range(n)]
+    inc = 2 * math.pi / 360
+    points = []
+    for p in poses:
+        r, _ = cast_rays((p.x, p.y), p.theta, angle_min=-math.pi, angle_increment=inc, n_rays=360, segments=segs)
+        a = -math.pi + inc * np.arange(360)
+        ok = r < 8.0
+        points.append(np.column_stack((r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok]))))
+    return points, poses
+
+
+def test_true_poses_put_the_revisited_walls_on_top_of_each_other():
+    points, poses = _room_loop_scans()
+    rc = revisit_consistency(points, poses)
+    assert rc.scans > 0 and rc.points > 1000
+    assert rc.distance_m.median < 1e-3 and rc.within_3cm > 0.97 and rc.matched_fraction > 0.8
+
+
+def test_a_drifted_second_visit_shows_the_walls_twice():
+    points, poses = _room_loop_scans()
+    drift = [p if k < 40 else Pose2(0.0, 0.0, math.radians(2.0)) @ p for k, p in enumerate(poses)]
+    good, bad = revisit_consistency(points, poses), revisit_consistency(points, drift)
+    assert bad.distance_m.median > 10 * max(good.distance_m.median, 1e-4)
+    assert bad.within_3cm < good.within_3cm - 0.2
+
+
+def test_revisit_consistency_is_invariant_to_a_rigid_motion_of_the_map_and_skips_nearby_travel():
+    points, poses = _room_loop_scans()
+    # (a radius between the 0.5 m spacing of the poses, so that no distance ties with it)
+    a = revisit_consistency(points, poses, radius=4.8)
+    b = revisit_consistency(points, [Pose2(5.0, -3.0, 1.1) @ p for p in poses], radius=4.8)
+    assert b.points == a.points and b.distance_m.mean == pytest.approx(a.distance_m.mean, abs=1e-9)
+    # the loop is 36 m long: with a longer minimum travel no two scans are visits of one place
+    none = revisit_consistency(points, poses, min_travel=100.0)
+    assert none.scans == 0 and none.points == 0 and math.isnan(none.distance_m.median)
+
+
+def test_revisit_consistency_refuses_bad_input():
+    points, poses = _room_loop_scans()
+    with pytest.raises(BadInput, match="poses"):
+        revisit_consistency(points, poses[:-1])
+    with pytest.raises(BadInput):
+        revisit_consistency(points, poses, radius=0.0)
+    nan_points = [np.vstack((p, [[np.nan, np.inf]])) for p in points]  # non-finite points are left out
+    assert revisit_consistency(nan_points, poses).points == revisit_consistency(points, poses).points

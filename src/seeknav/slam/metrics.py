@@ -9,6 +9,13 @@
 - **Absolute trajectory error** (Sturm et al., IROS 2012): the estimate is aligned to the
   reference by the SE(2) transform that minimizes the squared position errors (Umeyama 1991
   without scale), then the position errors are summarized.
+- **Consistency at revisited places** (:func:`revisit_consistency`), which needs no reference:
+  each scan's points, placed by the trajectory, against the points of the scans taken at the
+  same place after (or before) a long stretch of travel. A map whose loop is closed puts the
+  two visits' walls on top of each other; a drifted one shows the walls twice. It also judges
+  a reference: a trajectory that is more consistent than the reference it is compared with
+  cannot be expected to agree with that reference more closely than the reference's own
+  error.
 """
 
 from __future__ import annotations
@@ -19,12 +26,13 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2, wrap_angle
 
 __all__ = ["ErrorStats", "TrajectoryErrors", "relative_errors", "absolute_trajectory_error", "associate",
-           "align_se2", "evaluate_trajectory"]
+           "align_se2", "evaluate_trajectory", "RevisitConsistency", "revisit_consistency"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -187,4 +195,112 @@ def evaluate_trajectory(
         ate_m=ErrorStats.of(ate),
         ate_rmse_m=float(np.sqrt(np.mean(ate**2))),
         alignment=(align.x, align.y, align.theta),
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class RevisitConsistency:
+    """What :func:`revisit_consistency` measured.
+
+    ``distance_m`` summarizes the point-to-surface distances of the points that found a
+    surface of the other visit within ``max_distance``; ``within_3cm`` and ``within_5cm`` are
+    fractions of those points; ``matched_fraction`` is the share of the revisiting points that
+    found a surface at all. ``scans`` counts the scans that had a revisit.
+    """
+
+    distance_m: ErrorStats
+    within_3cm: float
+    within_5cm: float
+    matched_fraction: float
+    points: int
+    scans: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def revisit_consistency(
+    points: Sequence[ArrayLike],
+    poses: Sequence[Pose2],
+    *,
+    min_travel: float = 10.0,
+    radius: float = 5.0,
+    max_range: float = 8.0,
+    max_distance: float = 0.3,
+    stride: int = 1,
+) -> RevisitConsistency:
+    """How well the scans of revisited places agree when placed by ``poses``.
+
+    Parameters
+    ----------
+    points
+        Per scan, its ``(N, 2)`` points in the frame that ``poses`` place (``base_link`` for a
+        ``map_T_base`` trajectory); points farther than ``max_range`` from that frame's origin
+        are left out (far points are sparse and carry the largest angular error).
+    poses
+        One pose per scan, in the scans' order (the order defines the travel between them).
+    min_travel
+        Two scans are visits of one place when their poses are within ``radius`` of each other
+        and the trajectory between them is at least ``min_travel`` metres long (nearer in
+        travel, they are the same visit: the front end made them agree).
+    max_distance
+        A point farther than this from every point of the other visits has no surface there
+        (it sees what the other visit did not).
+    stride
+        Use every ``stride``-th scan as a query (all scans still form the other visits).
+
+    Each query point's distance is to the line through its two nearest points of the other
+    visits (the local surface, as in point-to-line ICP), or to the nearest point when the
+    second one is not within ``max_distance`` either.
+
+    Raises
+    ------
+    BadInput
+        Mismatched lengths or a bad parameter.
+    """
+    if len(points) != len(poses):
+        raise BadInput(f"{len(points)} scans but {len(poses)} poses", field="poses")
+    if min_travel < 0 or radius <= 0 or max_range <= 0 or max_distance <= 0 or stride < 1:
+        raise BadInput("min_travel >= 0, radius, max_range, max_distance > 0 and stride >= 1 are required",
+                       field="revisit_consistency")
+    xyt = _as_arrays(poses)
+    n = len(xyt)
+    travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xyt[:, :2], axis=0).T)))) if n else np.zeros(0)
+    world = []
+    for p, (x, y, th) in zip(points, xyt):
+        q = np.asarray(p, dtype=float).reshape(-1, 2)
+        q = q[np.all(np.isfinite(q), axis=1) & (np.hypot(q[:, 0], q[:, 1]) <= max_range)]
+        c, s = math.cos(th), math.sin(th)
+        world.append(q @ np.array([[c, s], [-s, c]]) + (x, y))
+    centres = cKDTree(xyt[:, :2]) if n else None
+    distances, queried, scans = [], 0, 0
+    for i in range(0, n, stride):
+        if len(world[i]) == 0:
+            continue
+        near = np.asarray(centres.query_ball_point(xyt[i, :2], radius), dtype=np.int64)
+        others = near[np.abs(travel[near] - travel[i]) >= min_travel]
+        cloud = [world[j] for j in others if len(world[j])]
+        if len(cloud) == 0 or sum(len(c) for c in cloud) < 2:
+            continue
+        cloud = np.vstack(cloud)
+        d, idx = cKDTree(cloud).query(world[i], k=2, distance_upper_bound=max_distance)
+        scans += 1
+        queried += len(world[i])
+        ok = np.isfinite(d[:, 0])
+        a = cloud[idx[ok, 0]]
+        q = world[i][ok]
+        line = np.isfinite(d[ok, 1])
+        dist = d[ok, 0].copy()
+        b = cloud[np.where(line, idx[ok, 1], idx[ok, 0])]
+        t = b - a
+        norm = np.hypot(t[:, 0], t[:, 1])
+        use = line & (norm > 1e-9)
+        cross = np.abs(t[:, 0] * (q[:, 1] - a[:, 1]) - t[:, 1] * (q[:, 0] - a[:, 0]))
+        dist[use] = cross[use] / norm[use]
+        distances.append(dist)
+    d = np.concatenate(distances) if distances else np.zeros(0)
+    frac = (lambda v: float(np.mean(d <= v)) if d.size else math.nan)
+    return RevisitConsistency(
+        distance_m=ErrorStats.of(d), within_3cm=frac(0.03), within_5cm=frac(0.05),
+        matched_fraction=float(d.size / queried) if queried else math.nan, points=int(d.size), scans=scans,
     )
