@@ -24,6 +24,7 @@ atomically, so a rerun into the same DIR is safe.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from pathlib import Path
 from typing import Any
@@ -109,9 +110,9 @@ def run_landmark_mission(
     spoken = 0
     dt = 0.1
     with InterruptibleRun(out / "report.json", command="demo") as run:
-        try:
+        # the writer closes the file when the run ends, and drops it when the run raises
+        with fox if fox is not None else contextlib.nullcontext():
             if fox is not None:
-                fox.open()
                 fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser)
             with progress(max_time, f"demo {scenario.name}", enabled=show_progress) as update:
                 while not run.stop_requested and mission.tick() == "running" and sim.time < max_time:
@@ -135,11 +136,6 @@ def run_landmark_mission(
                     fox.write_log("/speech", u.stamp, u.text)
                 fox.write_poses("/trajectory/estimate", sim.time, [p for _, p, _ in mission.poses])
                 fox.write_poses("/trajectory/truth", sim.time, truth_path)
-                fox.close()
-        except BaseException:
-            if fox is not None and fox.is_open:
-                fox.abort()
-            raise
         wall = time.perf_counter() - started
         if mission.status == "running" and run.stop_requested:
             mission.trace.append(TraceEvent(sim.time, mission.state, "interrupted", "SIGINT"))

@@ -20,6 +20,7 @@ Exit code 0 when the robot reached the object, 1 when it did not, 2 for bad inpu
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import time
 from pathlib import Path
@@ -140,9 +141,9 @@ def run_find_object(
     started = time.perf_counter()
     spoken = 0
     seen = 0
-    try:
+    # the writer closes the file when the run ends, and drops it when the run raises
+    with fox if fox is not None else contextlib.nullcontext():
         if fox is not None:
-            fox.open()
             fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser)
         with progress(max_time, f"find-object {scenario.name}", enabled=show_progress) as update:
             while mission.tick() == "running" and sim.time < max_time:
@@ -166,11 +167,6 @@ def run_find_object(
             fox.write_poses("/trajectory/estimate", sim.time, [p for _, p in mission.poses])
             fox.write_poses("/trajectory/truth", sim.time, [s.map_T_base for s in sim.truth.trajectory()])
             fox.write_occupancy_grid("/map", sim.time, mission.map)
-            fox.close()
-    except BaseException:
-        if fox is not None and fox.is_open:
-            fox.abort()
-        raise
     wall = time.perf_counter() - started
 
     # ---------------------------------------------------------------- report and pictures
