@@ -25,9 +25,10 @@ previous base frame, ``d = hypot(dx, dy)``; one ``numpy`` Generator seeded by ``
 Every trajectory (the reference, the corrupted odometry, seeknav's) is also judged without a
 reference by :func:`seeknav.slam.metrics.revisit_consistency`: each scan's points (within
 8 m) against the scans taken within 5 m of it after at least 10 m of travel, as placed by the
-trajectory; the median point-to-surface distance and the share within 3 cm. Where seeknav's
-trajectory is more consistent at revisited places than the reference, the reference's own
-error bounds how closely any estimate can agree with it.
+trajectory; the median point-to-surface distance and the share within 3 cm; and by
+:func:`~seeknav.slam.metrics.consecutive_consistency`, each scan against the one before it.
+Where seeknav's trajectory is more consistent than the reference, the reference's own error
+bounds how closely any estimate can agree with it.
 
 The Mines URG-04LX log (raw wheel odometry, no reference) gives the map picture
 (``results/slam.mines.png``), the loop closures found and the consistency at revisited places
@@ -67,7 +68,7 @@ from seeknav.io.atomic import write_text_atomic  # noqa: E402
 from seeknav.io.carmen import format_flaser  # noqa: E402
 from seeknav.io.laserlog import read_laser_log  # noqa: E402
 from seeknav.io.tum import read_tum  # noqa: E402
-from seeknav.slam.metrics import evaluate_trajectory, revisit_consistency  # noqa: E402
+from seeknav.slam.metrics import consecutive_consistency, evaluate_trajectory, revisit_consistency  # noqa: E402
 
 RADISH = ("intel", "acapulco", "belgioioso", "csail", "freiburg-101", "orebro", "seattle")
 NOISE = {
@@ -119,11 +120,18 @@ def _base_points(recs) -> list[np.ndarray]:
 
 
 def _consistency(points: list[np.ndarray], poses: list[Pose2]) -> dict:
-    """:func:`revisit_consistency` with the module docstring's settings, as a report row."""
-    rc = revisit_consistency(points, poses, min_travel=10.0, radius=5.0, max_range=8.0)
-    return {"median_cm": 100 * rc.distance_m.median, "mean_cm": 100 * rc.distance_m.mean,
-            "within_3cm": rc.within_3cm, "matched_fraction": rc.matched_fraction, "points": rc.points,
-            "scans": rc.scans}
+    """:func:`revisit_consistency` (with the module docstring's settings) and
+    :func:`consecutive_consistency`, as a report row."""
+    def row(rc) -> dict:
+        def num(v: float) -> float | None:  # no revisit at all leaves NaN, which JSON cannot hold
+            return float(v) if math.isfinite(v) else None
+
+        return {"median_cm": num(100 * rc.distance_m.median), "mean_cm": num(100 * rc.distance_m.mean),
+                "within_3cm": num(rc.within_3cm), "matched_fraction": num(rc.matched_fraction),
+                "points": rc.points, "scans": rc.scans}
+
+    return {**row(revisit_consistency(points, poses, min_travel=10.0, radius=5.0, max_range=8.0)),
+            "consecutive": row(consecutive_consistency(points, poses, max_range=8.0))}
 
 
 def _errors(estimate, reference, seed: int) -> dict:
@@ -239,19 +247,24 @@ def markdown(report: dict) -> str:
             lines.append(f"| {name} | {100 * g['local_m']:.2f} / {g['local_deg']:.2f} | {g['global_m']:.3f} | "
                          f"{g['ate_rmse_m']:.3f} | {g['ms_per_scan']:.1f} | {g['cpu_ms_per_scan']:.1f} | "
                          f"{g['ratio_to_graph']:.2f} | {g['peak_memory_mb']:.0f} |")
-    lines += ["", "## Consistency at revisited places (no reference needed)", "",
-              "Each scan's points against the scans within 5 m after at least 10 m of travel, placed by each "
-              "trajectory: median point-to-surface distance (cm) and share within 3 cm. A trajectory more "
-              "consistent than the reference cannot be expected to agree with the reference better than the "
-              "reference's own error.", "",
-              "| log | reference | corrupted odometry | seeknav graph | seeknav GMapping |", "|---|---|---|---|---|"]
+    lines += ["", "## How well the scans agree (no reference needed)", "",
+              "Placed by each trajectory: *revisits*, each scan's points against the scans within 5 m of it after "
+              "at least 10 m of travel; *consecutive*, each scan's points against the scan before it. Median "
+              "point-to-surface distance and share within 3 cm. A trajectory more consistent than the reference "
+              "cannot be expected to agree with the reference better than the reference's own error.", "",
+              "| log | scans compared | reference | corrupted odometry | seeknav graph | seeknav GMapping |",
+              "|---|---|---|---|---|---|"]
 
     def cell(c: dict | None) -> str:
-        return "" if c is None else f"{c['median_cm']:.2f} cm / {100 * c['within_3cm']:.1f} %"
+        if c is None:
+            return ""
+        return "no revisit" if c["median_cm"] is None else f"{c['median_cm']:.2f} cm / {100 * c['within_3cm']:.1f} %"
 
     for name, r in report["radish"].items():
-        lines.append(f"| {name} | {cell(r.get('reference_revisits'))} | {cell(r['odometry'].get('revisits'))} | "
-                     f"{cell(r['graph'].get('revisits'))} | {cell(r.get('gmapping', {}).get('revisits'))} |")
+        rows = (r.get("reference_revisits"), r["odometry"].get("revisits"), r["graph"].get("revisits"),
+                r.get("gmapping", {}).get("revisits"))
+        for label, pick in (("revisits", lambda c: c), ("consecutive", lambda c: c["consecutive"])):
+            lines.append(f"| {name} | {label} | " + " | ".join(cell(None if c is None else pick(c)) for c in rows) + " |")
     t = report["targets"]
     lines += ["", "ms per scan is wall time inside `run_slam` (SLAM and map building); CPU ms per scan is the "
               "process CPU time of the whole call (reading the log and writing the outputs too), the steadier "
@@ -271,7 +284,9 @@ def markdown(report: dict) -> str:
         if "revisits" in mi:
             rv = mi["revisits"]
             lines += ["", f"Consistency at revisited places: wheel odometry {cell(rv['odometry'])}, "
-                      f"seeknav graph {cell(rv['graph'])} (median distance / share within 3 cm)."]
+                      f"seeknav graph {cell(rv['graph'])}; consecutive scans: wheel odometry "
+                      f"{cell(rv['odometry']['consecutive'])}, seeknav graph {cell(rv['graph']['consecutive'])} "
+                      "(median distance / share within 3 cm)."]
     if report.get("g2o"):
         lines += ["", "## Back end on the g2o graphs", "",
                   "| graph | nodes / edges | initial chi2 | seeknav chi2 (GNC) | GTSAM LM chi2 | seeknav s | GTSAM LM s |",

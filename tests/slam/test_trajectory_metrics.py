@@ -139,3 +139,17 @@ def test_revisit_consistency_refuses_bad_input():
         revisit_consistency(points, poses, radius=0.0)
     nan_points = [np.vstack((p, [[np.nan, np.inf]])) for p in points]  # non-finite points are left out
     assert revisit_consistency(nan_points, poses).points == revisit_consistency(points, poses).points
+
+
+def test_consecutive_scans_agree_under_true_poses_and_not_under_a_jittered_trajectory():
+    from seeknav.slam.metrics import consecutive_consistency
+
+    points, poses = _room_loop_scans()
+    good = consecutive_consistency(points, poses)
+    assert good.scans == len(poses) - 1 and good.distance_m.median < 1e-3 and good.within_3cm > 0.97
+    rng = np.random.default_rng(0)
+    jitter = [p @ Pose2(*rng.normal(0.0, [0.05, 0.05, math.radians(1.0)])) for p in poses]
+    bad = consecutive_consistency(points, jitter)
+    assert bad.distance_m.median > 0.01 and bad.within_3cm < good.within_3cm - 0.2
+    with pytest.raises(BadInput, match="poses"):
+        consecutive_consistency(points[:3], poses)

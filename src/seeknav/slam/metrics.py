@@ -15,7 +15,8 @@
   two visits' walls on top of each other; a drifted one shows the walls twice. It also judges
   a reference: a trajectory that is more consistent than the reference it is compared with
   cannot be expected to agree with that reference more closely than the reference's own
-  error.
+  error. :func:`consecutive_consistency` is its local counterpart (each scan against the one
+  before it).
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ from seeknav.errors import BadInput
 from seeknav.geometry import Pose2, wrap_angle
 
 __all__ = ["ErrorStats", "TrajectoryErrors", "relative_errors", "absolute_trajectory_error", "associate",
-           "align_se2", "evaluate_trajectory", "RevisitConsistency", "revisit_consistency"]
+           "align_se2", "evaluate_trajectory", "RevisitConsistency", "revisit_consistency",
+           "consecutive_consistency"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -266,12 +268,7 @@ def revisit_consistency(
     xyt = _as_arrays(poses)
     n = len(xyt)
     travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xyt[:, :2], axis=0).T)))) if n else np.zeros(0)
-    world = []
-    for p, (x, y, th) in zip(points, xyt):
-        q = np.asarray(p, dtype=float).reshape(-1, 2)
-        q = q[np.all(np.isfinite(q), axis=1) & (np.hypot(q[:, 0], q[:, 1]) <= max_range)]
-        c, s = math.cos(th), math.sin(th)
-        world.append(q @ np.array([[c, s], [-s, c]]) + (x, y))
+    world = _placed(points, xyt, max_range)
     centres = cKDTree(xyt[:, :2]) if n else None
     distances, queried, scans = [], 0, 0
     for i in range(0, n, stride):
@@ -280,26 +277,80 @@ def revisit_consistency(
         near = np.asarray(centres.query_ball_point(xyt[i, :2], radius), dtype=np.int64)
         others = near[np.abs(travel[near] - travel[i]) >= min_travel]
         cloud = [world[j] for j in others if len(world[j])]
-        if len(cloud) == 0 or sum(len(c) for c in cloud) < 2:
+        if sum(len(c) for c in cloud) < 2:
             continue
-        cloud = np.vstack(cloud)
-        d, idx = cKDTree(cloud).query(world[i], k=2, distance_upper_bound=max_distance)
         scans += 1
         queried += len(world[i])
-        ok = np.isfinite(d[:, 0])
-        a = cloud[idx[ok, 0]]
-        q = world[i][ok]
-        line = np.isfinite(d[ok, 1])
-        dist = d[ok, 0].copy()
-        b = cloud[np.where(line, idx[ok, 1], idx[ok, 0])]
-        t = b - a
-        norm = np.hypot(t[:, 0], t[:, 1])
-        use = line & (norm > 1e-9)
-        cross = np.abs(t[:, 0] * (q[:, 1] - a[:, 1]) - t[:, 1] * (q[:, 0] - a[:, 0]))
-        dist[use] = cross[use] / norm[use]
-        distances.append(dist)
+        distances.append(_surface_distances(world[i], np.vstack(cloud), max_distance))
+    return _consistency(distances, queried, scans)
+
+
+def consecutive_consistency(
+    points: Sequence[ArrayLike],
+    poses: Sequence[Pose2],
+    *,
+    max_range: float = 8.0,
+    max_distance: float = 0.3,
+) -> RevisitConsistency:
+    """How well each scan's points fall on the previous scan's surfaces when both are placed by
+    ``poses``: the local counterpart of :func:`revisit_consistency` (same arguments, same
+    result; ``scans`` counts the pairs).
+
+    It judges relative motions without a reference, and judges a reference's: where a
+    trajectory's consecutive scans agree better than the reference's do, the reference's own
+    local error is at least of the order of their difference.
+    """
+    if len(points) != len(poses):
+        raise BadInput(f"{len(points)} scans but {len(poses)} poses", field="poses")
+    if max_range <= 0 or max_distance <= 0:
+        raise BadInput("max_range and max_distance must be > 0", field="consecutive_consistency")
+    world = _placed(points, _as_arrays(poses), max_range)
+    distances, queried, pairs = [], 0, 0
+    for prev, cur in zip(world[:-1], world[1:]):
+        if len(prev) < 2 or len(cur) == 0:
+            continue
+        pairs += 1
+        queried += len(cur)
+        distances.append(_surface_distances(cur, prev, max_distance))
+    return _consistency(distances, queried, pairs)
+
+
+def _placed(points: Sequence[ArrayLike], xyt: NDArray[np.float64], max_range: float) -> list[NDArray[np.float64]]:
+    """Each scan's finite points within ``max_range`` of its frame, moved by its pose."""
+    world = []
+    for p, (x, y, th) in zip(points, xyt):
+        q = np.asarray(p, dtype=float).reshape(-1, 2)
+        q = q[np.all(np.isfinite(q), axis=1) & (np.hypot(q[:, 0], q[:, 1]) <= max_range)]
+        c, s = math.cos(th), math.sin(th)
+        world.append(q @ np.array([[c, s], [-s, c]]) + (x, y))
+    return world
+
+
+def _surface_distances(query: NDArray[np.float64], cloud: NDArray[np.float64], max_distance: float) -> NDArray[np.float64]:
+    """Distances of the ``query`` points that have a ``cloud`` point within ``max_distance``
+    to the line through their two nearest cloud points (to the nearest point when the second
+    is farther than ``max_distance``)."""
+    d, idx = cKDTree(cloud).query(query, k=2, distance_upper_bound=max_distance)
+    ok = np.isfinite(d[:, 0])
+    a = cloud[idx[ok, 0]]
+    q = query[ok]
+    line = np.isfinite(d[ok, 1])
+    dist = d[ok, 0].copy()
+    b = cloud[np.where(line, idx[ok, 1], idx[ok, 0])]
+    t = b - a
+    norm = np.hypot(t[:, 0], t[:, 1])
+    use = line & (norm > 1e-9)
+    cross = np.abs(t[:, 0] * (q[:, 1] - a[:, 1]) - t[:, 1] * (q[:, 0] - a[:, 0]))
+    dist[use] = cross[use] / norm[use]
+    return dist
+
+
+def _consistency(distances: list[NDArray[np.float64]], queried: int, scans: int) -> RevisitConsistency:
     d = np.concatenate(distances) if distances else np.zeros(0)
-    frac = (lambda v: float(np.mean(d <= v)) if d.size else math.nan)
+
+    def frac(v: float) -> float:
+        return float(np.mean(d <= v)) if d.size else math.nan
+
     return RevisitConsistency(
         distance_m=ErrorStats.of(d), within_3cm=frac(0.03), within_5cm=frac(0.05),
         matched_fraction=float(d.size / queried) if queried else math.nan, points=int(d.size), scans=scans,
