@@ -4,6 +4,13 @@ Both files are TUM trajectories (t x y z qx qy qz qw); poses are matched by time
 Reports the relative error of Kümmerle et al. 2009 over consecutive pose pairs (local) and
 random pairs (global), translation in metres and rotation in degrees (mean and standard
 deviation), and the absolute trajectory error after SE(2) alignment.
+
+With ``--log LOG`` (the laser log both trajectories belong to) it also says how well the
+log's scans agree when each trajectory places them, which needs no ground truth: at revisited
+places (each scan against the scans within 5 m of it after at least 10 m of travel) and
+between consecutive scans; the median point-to-surface distance and the share within 3 cm.
+A reference whose scans agree less than the estimate's is itself in error by about that much.
+Poses are matched to scans by stamp (``--max-dt``).
 """
 
 from __future__ import annotations
@@ -19,6 +26,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("estimate", type=Path, metavar="EST.tum")
     p.add_argument("reference", type=Path, metavar="REF.tum")
+    p.add_argument("--log", type=Path, metavar="LOG",
+                   help="the laser log of both trajectories: also report how well its scans agree when placed by each")
     p.add_argument("--pairs", type=int, default=1000, help="random pose pairs for the global error (default 1000)")
     p.add_argument("--max-dt", type=float, default=0.01, metavar="S",
                    help="largest stamp difference of matched poses, seconds (default 0.01)")
@@ -46,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
     except BadInput as exc:
         raise BadInput(exc.message, source=f"{args.estimate} vs {args.reference}", field=exc.field) from None
     result = errors.as_dict()
+    if args.log is not None:
+        result["scan_consistency"] = {"estimate": _scan_consistency(args.log, est_t, est, args.max_dt, args.estimate),
+                                      "reference": _scan_consistency(args.log, ref_t, ref, args.max_dt, args.reference)}
     if args.json:
         print_json(result)
         return 0
@@ -55,4 +67,41 @@ def run(args: argparse.Namespace) -> int:
     print(f"local  (consecutive pairs): {lt.mean:.4f} +- {lt.std:.4f} m, {lr.mean:.3f} +- {lr.std:.3f} deg")
     print(f"global (random pairs):      {gt.mean:.4f} +- {gt.std:.4f} m, {gr.mean:.3f} +- {gr.std:.3f} deg")
     print(f"ATE after alignment:        {errors.ate_rmse_m:.4f} m RMSE, {errors.ate_m.median:.4f} m median")
+    for who, c in result.get("scan_consistency", {}).items():
+        print(f"scans placed by the {who}: " + ", ".join(
+            f"{kind} {_cell(c[kind])}" for kind in ("revisits", "consecutive")) + f" ({c['scans']} scans)")
     return 0
+
+
+def _cell(c: dict) -> str:
+    if c["median_m"] is None:
+        return "none"
+    return f"{100 * c['median_m']:.2f} cm median, {100 * c['within_3cm']:.1f} % within 3 cm"
+
+
+def _scan_consistency(log_path: Path, stamps, poses, max_dt: float, trajectory: Path) -> dict:
+    """Revisit and consecutive consistency of ``log_path``'s scans placed by one trajectory."""
+    import math
+
+    from seeknav.errors import BadInput
+    from seeknav.io.laserlog import read_laser_records
+    from seeknav.slam.metrics import associate, consecutive_consistency, revisit_consistency
+
+    _, records = read_laser_records(log_path)
+    i_traj, i_scan = associate(stamps, [r.stamp for r in records], max_dt=max_dt)
+    if len(i_traj) < 2:
+        raise BadInput(f"only {len(i_traj)} poses match a scan of {log_path} by stamp (within {max_dt} s)",
+                       source=trajectory, field="stamps")
+    order = sorted(range(len(i_scan)), key=lambda k: i_scan[k])  # in the log's order
+    pts = [records[i_scan[k]].base_T_laser.transform_points(records[i_scan[k]].scan.points()) for k in order]
+    placed = [poses[i_traj[k]] for k in order]
+
+    def row(rc) -> dict:
+        def num(v: float) -> float | None:
+            return float(v) if math.isfinite(v) else None
+
+        return {"median_m": num(rc.distance_m.median), "mean_m": num(rc.distance_m.mean),
+                "within_3cm": num(rc.within_3cm), "points": rc.points, "compared": rc.scans}
+
+    return {"scans": len(placed), "revisits": row(revisit_consistency(pts, placed)),
+            "consecutive": row(consecutive_consistency(pts, placed))}
