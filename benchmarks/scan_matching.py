@@ -6,8 +6,8 @@ the reference by up to 0.3 m (uniform in a disc) and up to 15 degrees (uniform),
 Methods, in the same run on the same pairs and guesses:
 
 - ``seeknav match_scans``: PLICP (Censi 2008), checked against the reference's free space,
-  plus the coarse correlative search when that check fails
-  (:func:`seeknav.laser.plicp.match_scans`);
+  plus the coarse correlative search when that check fails, and a robust (Cauchy-weighted,
+  point-to-segment) polish of the fit kept (:func:`seeknav.laser.plicp.match_scans`);
 - ``seeknav plicp``: PLICP alone from the guess;
 - ``p2p icp``: point-to-point ICP with a SciPy cKDTree and an SVD step, as PythonRobotics
   writes it (nearest neighbour, Kabsch/Umeyama, stop when the error change < 1e-4).

@@ -233,3 +233,82 @@ def test_plicp_stops_on_a_limit_cycle_instead_of_running_out_of_iterations(data_
     assert res.converged and res.iterations < 40
     e = truth.between(res.ref_T_cur)
     assert math.hypot(e.x, e.y) < 0.05 and abs(e.theta) < math.radians(1.5)
+
+
+# Intel key-scan pairs (index i: scans i and i + 1) with the benchmark's seed-0 perturbations
+# of the reference ``ref_T_cur``: before the robust polish, match_scans stopped at another
+# fixed point of the trimmed cost from each of these guesses (up to 20 cm / 1.5 degrees from
+# its exact-start result).
+INTEL_PERTURBED = [
+    (8, Pose2(-0.17523147326344785, 0.15709420998634674, 0.26033851359453974)),
+    (12, Pose2(0.1606889281973631, -0.13380676608319833, 0.22726465351107317)),
+    (31, Pose2(0.27685289083606796, -0.03286464601686857, 0.23939469023537896)),
+]
+
+
+@pytest.fixture(scope="module")
+def intel_key_scans(data_dir):
+    from seeknav.io.laserlog import read_laser_log
+
+    recs = []
+    for rec in read_laser_log(data_dir / "laser" / "radish_corrected" / "intel-corrected.log.gz"):
+        recs.append(rec)
+        if len(recs) == 33:
+            break
+    return recs
+
+
+def _pair(recs, i):
+    a, b = recs[i], recs[i + 1]
+    return a.scan, b.scan, (a.logged_pose @ a.base_T_laser).between(b.logged_pose @ b.base_T_laser)
+
+
+@pytest.mark.parametrize(("index", "perturbation"), INTEL_PERTURBED)
+def test_large_perturbation_ends_at_the_exact_start_result(intel_key_scans, index, perturbation):
+    """From 0.2-0.3 m / 13-15 degrees off, the same pose as from the reference (5 cm, 1 degree)."""
+    ref, cur, truth = _pair(intel_key_scans, index)
+    exact = match_scans(ref, cur, initial_guess=truth)
+    far = match_scans(ref, cur, initial_guess=truth @ perturbation)
+    assert exact.converged and far.converged
+    e = exact.ref_T_cur.between(far.ref_T_cur)
+    assert math.hypot(e.x, e.y) <= 0.05 and abs(e.theta) <= math.radians(1.0)
+    # and both agree with the SLAM-corrected reference within its own noise
+    e = truth.between(far.ref_T_cur)
+    assert math.hypot(e.x, e.y) <= 0.05 and abs(e.theta) <= math.radians(1.0)
+
+
+def test_robust_polish_keeps_a_known_transform_and_can_be_switched_off(intel_scan):
+    truth = Pose2(0.15, -0.10, math.radians(4.0))
+    cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
+    guess = truth @ Pose2(0.05, 0.04, math.radians(2.0))
+    polished = match_scans(intel_scan, cur, initial_guess=guess)
+    plain = match_scans(intel_scan, cur, initial_guess=guess, polish_scales=(), hypothesis_epsilon=1e-4)
+    alone = plicp(intel_scan, cur, initial_guess=guess)
+    for res in (polished, plain):
+        assert res.converged
+        e = truth.between(res.ref_T_cur)
+        assert math.hypot(e.x, e.y) < 0.01 and abs(e.theta) < math.radians(0.2)
+    # without polishing (and with the options' epsilons) the accepted first fit is plain PLICP's
+    assert plain.ref_T_cur.is_close(alone.ref_T_cur, atol=1e-9)
+    assert polished.iterations > plain.iterations
+
+
+def test_cauchy_weighted_step_ignores_a_gross_outlier():
+    """Censi's step with Cauchy weights: a gross outlier barely moves the exact solution."""
+    P = _plicp_module()
+    rng = np.random.default_rng(3)
+    n = 100
+    ang = rng.uniform(0, 2 * math.pi, n)
+    nrm = np.column_stack([np.cos(ang), np.sin(ang)])
+    lines = rng.uniform(-3, 3, size=(n, 2))
+    delta = np.array([0.02, -0.01])  # the current points are the line points moved by delta
+    pts = lines + delta
+    pts[0] += 0.4 * nrm[0]  # but one lies 40 cm off its line
+    e = np.sum(nrm * (pts - lines), axis=1)
+    errors = {}
+    for scale in (0.0, 0.02):
+        ok, dtx, dty, dth, kept = P._censi_step(pts[:, 0].copy(), pts[:, 1].copy(), nrm[:, 0].copy(),
+                                                nrm[:, 1].copy(), e, np.abs(e), n, np.inf, 1e-9, scale)
+        assert ok and kept == n
+        errors[scale] = math.hypot(dtx + delta[0], dty + delta[1]) + abs(dth)
+    assert errors[0.02] < 1e-3 and errors[0.02] < 0.1 * errors[0.0]

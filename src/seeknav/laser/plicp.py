@@ -10,9 +10,9 @@ Each iteration
 2. finds, for each point, the closest reference point ``j1`` and the closer of its two
    neighbours in the scan, ``j2`` (the segment ``j1 j2`` is the local surface). The search
    uses the reference scan's angular order, as csm does: it starts at the beam whose bearing
-   is the point's bearing and walks outwards until ``|p| sin(dphi)``, a lower bound on the
-   distance of any further beam's reading, exceeds the best distance found (exact nearest
-   neighbour, a few beams per point);
+   is the point's bearing and walks outwards until ``(2 / pi) |p| dphi`` (at most
+   ``|p| sin(dphi)``, a lower bound on the distance of any further beam's reading) exceeds
+   the best distance found (exact nearest neighbour, a few beams per point);
 3. trims outliers: correspondences farther than ``max_correspondence_dist`` are dropped,
    then those beyond ``adaptive_mult`` times the ``adaptive_order`` quantile of the
    point-to-line distances, keeping at most ``trim_fraction`` of them (csm's adaptive
@@ -33,10 +33,19 @@ do not constrain the motion, the variance of that direction is large.
 free space (a current point in front of what the reference laser measured along its bearing
 contradicts the alignment; points the reference could not see say nothing, so the check
 adapts to the scans' overlap). Only an inconsistent fit triggers a coarse correlative search
-(Olson 2009): a small grid of rotations and translations around the guess is scored on a
+(Olson 2009): a grid of rotations and translations around the guess is scored on a
 likelihood lookup of the reference scan, and PLICP is refined from the best, well-separated
-cells until one fit is consistent. This widens the basin of convergence to the 0.3 m / 15
-degree errors of key-scan odometry at little more than the cost of PLICP where none is needed.
+cells until one fit is consistent. These *hypotheses* run on a thinned current scan (about
+200 points) to a loose convergence test. The fit kept is then *polished* on all the points:
+PLICP from it once more, each point's line taken from the closer reference segment (so the
+point-to-reference distance is continuous in the pose) and the hard trimming replaced by
+Cauchy weights ``1 / (1 + (d / s)^2)`` (iteratively reweighted least squares, each step
+still Censi's exact solution). Trimmed PLICP has many nearby fixed points (the kept set and
+the lines jump as the estimate moves, so runs from different starts stop a degree or a few
+centimetres apart on the same surfaces); the robust cost is continuous, so runs that reached
+the same basin end at the same pose. A first fit is accepted only if it is still consistent
+after polishing. This widens the basin of convergence to the 0.3 m / 15 degree errors of
+key-scan odometry at about the cost of one PLICP run where no search is needed.
 
 Hot loops are compiled with numba (``cache=True``); the first call compiles them.
 
@@ -55,7 +64,7 @@ References
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numba
 import numpy as np
@@ -154,7 +163,7 @@ class ScanMatchResult:
         ``"not_converged"`` (the iterations ran out), ``"singular"`` (no unique step) or
         ``"poor_fit"`` (:func:`match_scans` found no hypothesis that fits).
     iterations
-        PLICP iterations run (summed over hypotheses in :func:`match_scans`).
+        PLICP iterations run (summed over hypotheses and polishing runs in :func:`match_scans`).
     n_inliers
         Correspondences kept at the solution.
     inlier_fraction
@@ -197,58 +206,67 @@ class ScanMatchResult:
 
 # --------------------------------------------------------------------------- numba kernels
 @numba.njit(cache=True)
-def _angle_limit(best, rho):  # pragma: no cover - jit
-    """Largest bearing difference at which a reading can still be closer than ``sqrt(best)``."""
-    d = math.sqrt(best)
-    if d >= rho:
-        return np.inf
-    return math.asin(d / rho)
-
-
-@numba.njit(cache=True)
 def _nearest(px, py, ref_x, ref_y, ref_valid, angle_min, inc, max_d2):  # pragma: no cover - jit
     """Closest valid reference reading to ``(px, py)`` within ``sqrt(max_d2)``: ``(index, d^2)``.
 
     Walks the beams outwards from the point's bearing; a reading at bearing difference
-    ``dphi`` is at least ``|p| sin(dphi)`` away, so a side stops once ``dphi`` passes the
-    angle at which that bound exceeds the best distance found (exact, not approximate).
+    ``dphi <= pi / 2`` is at least ``|p| sin(dphi) >= (2 / pi) |p| dphi`` away (and one beyond
+    ``pi / 2`` at least ``|p|``), so a side stops at the first beam for which that bound
+    exceeds the best distance found: exact, not approximate, and free of transcendental
+    functions in the walk (the bound is linear in the beam index).
     """
     n = ref_x.size
-    rho = math.sqrt(px * px + py * py)
-    phi = math.atan2(py, px)
-    k0 = int(round((phi - angle_min) / inc))
+    rho2 = px * px + py * py
+    kf = (math.atan2(py, px) - angle_min) / inc
+    # (2 / pi) |p| |inc| per beam of bearing difference
+    c = 0.6366197723675814 * math.sqrt(rho2) * abs(inc)
+    k0 = int(round(kf))
     if k0 < 0:
         k0 = 0
     elif k0 > n - 1:
         k0 = n - 1
     best = max_d2
     bj = -1
-    lim = _angle_limit(best, rho)
-    two_pi = 2.0 * math.pi
-    for direction in (1, -1):
-        k = k0 if direction == 1 else k0 - 1
-        while 0 <= k < n:
-            dphi = abs(angle_min + k * inc - phi)
-            if dphi > math.pi:
-                dphi = two_pi - dphi if dphi < two_pi else dphi % two_pi
-            if dphi > lim:
-                break
-            if ref_valid[k]:
-                dx = ref_x[k] - px
-                dy = ref_y[k] - py
-                d2 = dx * dx + dy * dy
-                if d2 < best:
-                    best = d2
-                    bj = k
-                    lim = _angle_limit(best, rho)
-            k += direction
+    k = k0
+    while k < n:
+        t = (k - kf) * c
+        if t > 0 and t * t > best and rho2 > best:
+            break
+        if ref_valid[k]:
+            dx = ref_x[k] - px
+            dy = ref_y[k] - py
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                bj = k
+        k += 1
+    k = k0 - 1
+    while k >= 0:
+        t = (kf - k) * c
+        if t > 0 and t * t > best and rho2 > best:
+            break
+        if ref_valid[k]:
+            dx = ref_x[k] - px
+            dy = ref_y[k] - py
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best = d2
+                bj = k
+        k -= 1
     return bj, best
 
 
 @numba.njit(cache=True)
 def _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc, max_d2,
-                gap_min, gap_beams, px_out, py_out, nx_out, ny_out, e_out, d_out):  # pragma: no cover - jit
-    """Fill the correspondence buffers for the estimate ``(tx, ty, th)``; return their count."""
+                gap_min, gap_beams, segments, px_out, py_out, nx_out, ny_out, e_out,
+                d_out):  # pragma: no cover - jit
+    """Fill the correspondence buffers for the estimate ``(tx, ty, th)``; return their count.
+
+    Each point's line runs through its closest reference reading ``j1`` and one neighbour
+    ``j2``: the closer neighbour (csm's rule), or with ``segments`` the neighbour whose segment
+    ``j1 j2`` is closer to the point, ``d`` then being the distance to that segment rather than
+    to its line (the distance to the reference polyline, continuous in the pose).
+    """
     c = math.cos(th)
     s = math.sin(th)
     n = ref_x.size
@@ -260,12 +278,24 @@ def _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_
         j, d2 = _nearest(px, py, ref_x, ref_y, ref_valid, angle_min, inc, max_d2)
         if j < 0:
             continue
+        gap = max(gap_min, gap_beams * ref_r[j] * ainc)
         j2 = -1
         best2 = np.inf
         for cand in (j - 1, j + 1):
             if 0 <= cand < n and ref_valid[cand]:
-                dx = ref_x[cand] - px
-                dy = ref_y[cand] - py
+                if segments:
+                    ex = ref_x[cand] - ref_x[j]
+                    ey = ref_y[cand] - ref_y[j]
+                    sl2 = ex * ex + ey * ey
+                    if sl2 <= 1e-24 or sl2 > gap * gap:
+                        continue
+                    u = ((px - ref_x[j]) * ex + (py - ref_y[j]) * ey) / sl2
+                    u = min(max(u, 0.0), 1.0)
+                    dx = ref_x[j] + u * ex - px
+                    dy = ref_y[j] + u * ey - py
+                else:
+                    dx = ref_x[cand] - px
+                    dy = ref_y[cand] - py
                 dd = dx * dx + dy * dy
                 if dd < best2:
                     best2 = dd
@@ -275,7 +305,6 @@ def _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_
         ex = ref_x[j2] - ref_x[j]
         ey = ref_y[j2] - ref_y[j]
         seg = math.sqrt(ex * ex + ey * ey)
-        gap = max(gap_min, gap_beams * ref_r[j] * ainc)
         if seg <= 1e-12 or seg > gap:
             continue
         nx = -ey / seg
@@ -286,7 +315,7 @@ def _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_
         nx_out[count] = nx
         ny_out[count] = ny
         e_out[count] = e
-        d_out[count] = abs(e)
+        d_out[count] = math.sqrt(best2) if segments else abs(e)
         count += 1
     return count
 
@@ -306,10 +335,13 @@ def _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, floo
 
 
 @numba.njit(cache=True)
-def _censi_step(px, py, nx, ny, e, d, count, thr, reg):  # pragma: no cover - jit
+def _censi_step(px, py, nx, ny, e, d, count, thr, reg, scale):  # pragma: no cover - jit
     """The exact minimizer of the point-to-line cost (Censi 2008) for points already moved.
 
-    Returns ``(ok, dtx, dty, dth, kept)``: the correction to apply before the estimate.
+    Correspondences with ``d > thr`` are left out. With ``scale > 0`` each remaining one is
+    weighted by the Cauchy weight ``1 / (1 + (d / scale)^2)`` (one iteratively reweighted
+    least-squares step of the robust cost); otherwise all weigh 1. Returns
+    ``(ok, dtx, dty, dth, kept)``: the correction to apply before the estimate.
     """
     M = np.zeros((4, 4))
     g = np.zeros(4)
@@ -318,6 +350,9 @@ def _censi_step(px, py, nx, ny, e, d, count, thr, reg):  # pragma: no cover - ji
         if d[i] > thr:
             continue
         kept += 1
+        w = 1.0
+        if scale > 0:
+            w = 1.0 / (1.0 + (d[i] / scale) ** 2)
         # C = n n^T; M_i = [[1, 0, qx, -qy], [0, 1, qy, qx]]; the line point is p - e n.
         a, b = nx[i], ny[i]
         qx, qy = px[i], py[i]
@@ -331,9 +366,9 @@ def _censi_step(px, py, nx, ny, e, d, count, thr, reg):  # pragma: no cover - ji
         rr = (r0, r1, r2, r3)
         nl = a * lx + b * ly
         for u in range(4):
-            g[u] += -2.0 * rr[u] * nl
+            g[u] += -2.0 * w * rr[u] * nl
             for v in range(4):
-                M[u, v] += rr[u] * rr[v]
+                M[u, v] += w * rr[u] * rr[v]
     if kept < 3:
         return False, 0.0, 0.0, 0.0, kept
     M[0, 0] += reg
@@ -414,7 +449,7 @@ def _censi_step(px, py, nx, ny, e, d, count, thr, reg):  # pragma: no cover - ji
 @numba.njit(cache=True)
 def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, tx, ty, th,
                   max_iter, max_dist, trim_fraction, adaptive_order, adaptive_mult, eps_xy, eps_th,
-                  min_corr, gap_min, gap_beams, close_tol):  # pragma: no cover - jit
+                  min_corr, gap_min, gap_beams, close_tol, robust):  # pragma: no cover - jit
     m = cur_x.size
     px = np.empty(m)
     py = np.empty(m)
@@ -426,6 +461,7 @@ def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, 
     status = 0
     it = 0
     recompute = False
+    segments = robust > 0
     # the estimates one and two iterations back: a return to the latter is a limit cycle
     # (the correspondences flip between two sets), a fixed point of the iteration pair
     p1x, p1y, p1t = tx, ty, th
@@ -433,12 +469,15 @@ def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, 
     while it < max_iter:
         it += 1
         count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
-                            max_d2, gap_min, gap_beams, px, py, nx, ny, e, d)
+                            max_d2, gap_min, gap_beams, segments, px, py, nx, ny, e, d)
         if count < min_corr:
             status = 2
             break
-        thr = _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, 0.5 * close_tol)
-        ok, dtx, dty, dth, kept = _censi_step(px, py, nx, ny, e, d, count, thr, 1e-6 * count)
+        if robust > 0:
+            thr = np.inf
+        else:
+            thr = _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, 0.5 * close_tol)
+        ok, dtx, dty, dth, kept = _censi_step(px, py, nx, ny, e, d, count, thr, 1e-6 * count, robust)
         if not ok:
             status = 3
             break
@@ -465,7 +504,7 @@ def _plicp_kernel(ref_x, ref_y, ref_r, ref_valid, angle_min, inc, cur_x, cur_y, 
     kept = 0
     if status != 1 or recompute:
         count = _correspond(tx, ty, th, cur_x, cur_y, ref_x, ref_y, ref_r, ref_valid, angle_min, inc,
-                            max_d2, gap_min, gap_beams, px, py, nx, ny, e, d)
+                            max_d2, gap_min, gap_beams, segments, px, py, nx, ny, e, d)
     n_close = 0
     if count >= 3:
         thr = _trim_threshold(d, count, trim_fraction, adaptive_order, adaptive_mult, 0.5 * close_tol)
@@ -525,15 +564,26 @@ class _Prepared:
         self.angle_min = float(ref.angle_min)
         self.inc = float(ref.angle_increment)
 
+    def thinned(self, step: int) -> _Prepared:
+        """The same pair with every ``step``-th current point only (``self`` for ``step <= 1``)."""
+        if step <= 1:
+            return self
+        out = object.__new__(_Prepared)
+        out.ref, out.n_ref, out.angle_min, out.inc = self.ref, self.n_ref, self.angle_min, self.inc
+        out.cur_x = np.ascontiguousarray(self.cur_x[::step])
+        out.cur_y = np.ascontiguousarray(self.cur_y[::step])
+        out.n_cur = int(out.cur_x.size)
+        return out
 
-def _run(prep: _Prepared, guess: Pose2, o: PLICPOptions) -> ScanMatchResult:
+
+def _run(prep: _Prepared, guess: Pose2, o: PLICPOptions, robust: float = 0.0) -> ScanMatchResult:
     ref_x, ref_y, ref_r, ref_valid = prep.ref
     min_corr = max(o.min_points, int(math.ceil(o.min_correspondence_fraction * prep.n_cur)))
     tx, ty, th, status, it, kept, sse, H, n_close = _plicp_kernel(
         ref_x, ref_y, ref_r, ref_valid, prep.angle_min, prep.inc, prep.cur_x, prep.cur_y,
         guess.x, guess.y, guess.theta, o.max_iterations, o.max_correspondence_dist, o.trim_fraction,
         o.adaptive_order, o.adaptive_mult, o.epsilon_xy, o.epsilon_theta, min_corr,
-        o.max_neighbor_gap, o.neighbor_gap_beams, o.close_tolerance,
+        o.max_neighbor_gap, o.neighbor_gap_beams, o.close_tolerance, robust,
     )
     reason = _STATUS[int(status)]
     if status == 1 and kept < min_corr:
@@ -640,23 +690,38 @@ def _visibility(tx, ty, th, cur_x, cur_y, ref_r, ref_valid, angle_min, inc, tol)
 # --------------------------------------------------------------------------- coarse search
 @numba.njit(cache=True)
 def _score_grid(field, origin_x, origin_y, res, cur_x, cur_y, gx, gy, gth, step):  # pragma: no cover - jit
-    """Score of every (theta, x, y) cell: sum over points of the lookup field (higher = better)."""
+    """Score of every (theta, x, y) cell: sum over points of the lookup field (higher = better).
+
+    ``gx`` and ``gy`` are uniform with step ``res``, the field's own, so a point's cell under
+    translation ``(gx[b], gy[k])`` is its cell under ``(gx[0], gy[0])`` shifted by ``(b, k)``:
+    one rounding per point and rotation, then a block of additions.
+    """
     nr, nc = field.shape
-    out = np.zeros((gth.size, gx.size, gy.size))
+    nb = gx.size
+    nk = gy.size
+    out = np.zeros((gth.size, nb, nk))
     for a in range(gth.size):
         c = math.cos(gth[a])
         s = math.sin(gth[a])
+        acc = out[a]
         for i in range(0, cur_x.size, step):
             rx = c * cur_x[i] - s * cur_y[i]
             ry = s * cur_x[i] + c * cur_y[i]
-            for b in range(gx.size):
-                col = int((rx + gx[b] - origin_x) / res)
-                if col < 0 or col >= nc:
-                    continue
-                for k in range(gy.size):
-                    row = int((ry + gy[k] - origin_y) / res)
-                    if 0 <= row < nr:
-                        out[a, b, k] += field[row, col]
+            c0 = int(np.floor((rx + gx[0] - origin_x) / res))
+            r0 = int(np.floor((ry + gy[0] - origin_y) / res))
+            if c0 >= 0 and c0 + nb <= nc and r0 >= 0 and r0 + nk <= nr:
+                for b in range(nb):
+                    for k in range(nk):
+                        acc[b, k] += field[r0 + k, c0 + b]
+            else:
+                for b in range(nb):
+                    col = c0 + b
+                    if col < 0 or col >= nc:
+                        continue
+                    for k in range(nk):
+                        row = r0 + k
+                        if 0 <= row < nr:
+                            acc[b, k] += field[row, col]
     return out
 
 
@@ -665,6 +730,11 @@ def _lookup_field(ref_x, ref_y, ref_valid, origin_x, origin_y, res, nr, nc, radi
     """A max-filtered Gaussian-ish likelihood around the reference points (Olson 2009)."""
     field = np.zeros((nr, nc))
     sigma2 = (0.5 * radius_cells) ** 2 + 1e-9
+    w = 2 * radius_cells + 1
+    kernel = np.empty((w, w))
+    for dr in range(-radius_cells, radius_cells + 1):
+        for dc in range(-radius_cells, radius_cells + 1):
+            kernel[dr + radius_cells, dc + radius_cells] = math.exp(-0.5 * (dr * dr + dc * dc) / sigma2)
     for i in range(ref_x.size):
         if not ref_valid[i]:
             continue
@@ -678,7 +748,7 @@ def _lookup_field(ref_x, ref_y, ref_valid, origin_x, origin_y, res, nr, nc, radi
                 c = c0 + dc
                 if c < 0 or c >= nc:
                     continue
-                v = math.exp(-0.5 * (dr * dr + dc * dc) / sigma2)
+                v = kernel[dr + radius_cells, dc + radius_cells]
                 if v > field[r, c]:
                     field[r, c] = v
     return field
@@ -690,29 +760,40 @@ def _pick_seeds(scores, count, sep_cells, sep_angles):  # pragma: no cover - jit
 
     Greedy non-maximum suppression: cells in descending score order, each kept unless a kept
     cell lies within ``sep_cells`` grid steps in both x and y and ``sep_angles`` steps in
-    theta. Returns ``(k, 3)`` integer cell indices, best first.
+    theta (one pass over the grid per cell kept). Returns ``(k, 3)`` integer cell indices,
+    best first.
     """
     na, nb, nk = scores.shape
-    order = np.argsort(scores.ravel())[::-1]
     out = np.empty((count, 3), dtype=np.int64)
     m = 0
-    for flat in order:
-        if m >= count:
+    while m < count:
+        best = -np.inf
+        ba = -1
+        bb = -1
+        bk = -1
+        for a in range(na):
+            for b in range(nb):
+                for k in range(nk):
+                    v = scores[a, b, k]
+                    if not v > best:
+                        continue
+                    keep = True
+                    for j in range(m):
+                        if (abs(out[j, 0] - a) <= sep_angles and abs(out[j, 1] - b) <= sep_cells
+                                and abs(out[j, 2] - k) <= sep_cells):
+                            keep = False
+                            break
+                    if keep:
+                        best = v
+                        ba = a
+                        bb = b
+                        bk = k
+        if ba < 0:
             break
-        a = flat // (nb * nk)
-        b = (flat // nk) % nb
-        k = flat % nk
-        keep = True
-        for j in range(m):
-            if (abs(out[j, 0] - a) <= sep_angles and abs(out[j, 1] - b) <= sep_cells
-                    and abs(out[j, 2] - k) <= sep_cells):
-                keep = False
-                break
-        if keep:
-            out[m, 0] = a
-            out[m, 1] = b
-            out[m, 2] = k
-            m += 1
+        out[m, 0] = ba
+        out[m, 1] = bb
+        out[m, 2] = bk
+        m += 1
     return out[:m]
 
 
@@ -746,13 +827,17 @@ def match_scans(
     options: PLICPOptions = DEFAULT_OPTIONS,
     search_xy: float = 0.4,
     search_theta: float = math.radians(20.0),
-    search_resolution: float = 0.1,
+    search_resolution: float = 0.075,
     search_theta_step: float = math.radians(2.0),
-    hypotheses: int = 3,
-    accept_violation_fraction: float = 0.05,
-    accept_close_fraction: float = 0.8,
+    hypotheses: int = 4,
+    accept_violation_fraction: float = 0.03,
+    accept_close_fraction: float = 0.85,
     min_close_fraction: float = 0.3,
     max_rms: float = 0.05,
+    polish_scales: tuple[float, ...] = (0.12,),
+    polish_max_dist: float = 0.25,
+    hypothesis_epsilon: float = 1e-3,
+    hypothesis_points: int = 200,
 ) -> ScanMatchResult:
     """PLICP from ``initial_guess``, with a coarse correlative search when the fit is inconsistent.
 
@@ -762,18 +847,33 @@ def match_scans(
     measured along that bearing contradicts the alignment, since the reference beam passed
     through it (Hähnel et al. 2003; csm's visibility test); points the reference could not see
     (outside its field of view, occluded) say nothing. So the test measures the fit against
-    the scans' actual overlap, however small: the result is taken at once when it converged
-    and at most ``accept_violation_fraction`` of the points the reference could see contradict
-    it (range noise, moving people and grazing surfaces account for a few per cent), or when
-    at least ``accept_close_fraction`` of the points lie on reference segments.
+    the scans' actual overlap, however small: a fit is *consistent* when it converged and at
+    most ``accept_violation_fraction`` of the points the reference could see contradict it
+    (range noise, moving people and grazing surfaces account for a few per cent), or when at
+    least ``accept_close_fraction`` of the points lie on reference segments.
 
-    Otherwise a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
+    The runs that look for the basin (*hypotheses*) use every ``k``-th current point,
+    ``k = ceil(n / hypothesis_points)``, and stop at a step below ``hypothesis_epsilon`` (or
+    the options' epsilons, if larger); the fit kept is then *polished* on all the points:
+    PLICP from it for each scale ``s`` of ``polish_scales`` in turn, with correspondences gated
+    at ``polish_max_dist``, their lines chosen as the closer reference *segment* and their
+    weights the Cauchy weight ``1 / (1 + (d / s)^2)`` of the distance ``d`` to that segment
+    instead of a trimming (a scale of 0 runs plain trimmed PLICP with ``options``), to the
+    options' epsilons. The trimmed cost has many nearby fixed points (the kept set and the
+    lines jump as the estimate moves, so runs from different starts stop a degree or a few
+    centimetres apart on the same surfaces); this one is continuous in the pose, so starts that
+    reached the same basin end at the same pose. A polishing run that does not converge leaves
+    the fit as it was.
+
+    A consistent first fit is polished and checked again; if it is still consistent, it is the
+    result. Otherwise a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
     radians of the guess is scored on a likelihood lookup of the reference scan (Olson 2009),
-    and PLICP is refined from the ``hypotheses`` best-scoring, well-separated cells, best
-    first, stopping at the first consistent fit. Without one, the fit with the largest support
-    (points close to a reference segment minus contradicting points) wins; it counts as
-    converged when its consensus (``close_fraction``) is at least ``min_close_fraction`` and
-    its rms error at most ``max_rms``.
+    and hypotheses are run from the ``hypotheses`` best-scoring, well-separated cells, best
+    first, stopping at the first consistent fit; without one, the fit with the largest support
+    (points close to a reference segment minus contradicting points) wins. That fit is
+    polished, and the polished first fit stays instead if its support is larger. The result
+    counts as converged when its consensus (``close_fraction``) is at least
+    ``min_close_fraction`` and its rms error at most ``max_rms``.
 
     Parameters
     ----------
@@ -797,6 +897,16 @@ def match_scans(
         free-space check says.
     min_close_fraction, max_rms
         Consensus and rms error below which the best fit is a failure (``"poor_fit"``).
+    polish_scales
+        Cauchy scales (metres) of the polishing runs, in order; ``()`` skips polishing.
+    polish_max_dist
+        Correspondence gate of the polishing runs, metres (at most
+        ``options.max_correspondence_dist``).
+    hypothesis_epsilon
+        Convergence test of the hypotheses (metres and radians).
+    hypothesis_points
+        The hypotheses use about this many current points at most (every ``k``-th). Without
+        polishing the result is a hypothesis, so its statistics count those points only.
 
     Returns
     -------
@@ -822,28 +932,60 @@ def match_scans(
             return False
         return v.violations <= accept_violation_fraction or v.result.close_fraction >= accept_close_fraction
 
-    best = _verdict(prep, _run(prep, guess, options), tol)
-    total_iterations = best.result.iterations
+    hyp_options = replace(options, epsilon_xy=max(options.epsilon_xy, hypothesis_epsilon),
+                          epsilon_theta=max(options.epsilon_theta, hypothesis_epsilon))
+    thin = prep.thinned(-(-prep.n_cur // max(hypothesis_points, 1)))
+    polish_options = _polish_options(options, polish_max_dist)
+    iterations = 0
+
+    def polish(res: ScanMatchResult) -> ScanMatchResult:
+        nonlocal iterations
+        if not res.converged:
+            return res
+        for scale in polish_scales:
+            polished = _run(prep, res.ref_T_cur, polish_options if scale > 0 else options, scale)
+            iterations += polished.iterations
+            if not polished.converged:
+                break
+            res = polished
+        return res
+
+    first = _run(thin, guess, hyp_options)
+    iterations += first.iterations
+    best = _verdict(thin, first, tol)
     tried = 1
+    first_polished = None
+    if consistent(best) and polish_scales:
+        # polishing can slide a fit off the surfaces it was judged on: judge the polished one
+        first_polished = best = _verdict(prep, polish(first), tol)
     if not consistent(best):
         for seed in _coarse_seeds(prep, guess, search_xy=search_xy, search_theta=search_theta,
                                   resolution=search_resolution, theta_step=search_theta_step,
                                   count=hypotheses):
-            v = _verdict(prep, _run(prep, seed, options), tol)
-            total_iterations += v.result.iterations
+            v = _verdict(thin, _run(thin, seed, hyp_options), tol)
+            iterations += v.result.iterations
             tried += 1
             if v.support > best.support or (consistent(v) and not consistent(best)):
                 best = v
             if consistent(best):
                 break
+    if best is not first_polished and polish_scales:
+        best = _verdict(prep, polish(best.result), tol)
+        if first_polished is not None and first_polished.support > best.support:
+            best = first_polished
     res = best.result
     ok = _good(res, min_close_fraction=min_close_fraction, max_rms=max_rms)
     return ScanMatchResult(
         ref_T_cur=res.ref_T_cur, covariance=res.covariance, converged=ok,
         reason="converged" if ok else ("poor_fit" if res.converged else res.reason),
-        iterations=total_iterations, n_inliers=res.n_inliers, inlier_fraction=res.inlier_fraction,
+        iterations=iterations, n_inliers=res.n_inliers, inlier_fraction=res.inlier_fraction,
         rms_error=res.rms_error, initial_guess=guess, close_fraction=res.close_fraction, hypotheses=tried,
     )
+
+
+def _polish_options(o: PLICPOptions, max_dist: float) -> PLICPOptions:
+    """The options of the robust polishing runs: ``o`` with the correspondence gate tightened."""
+    return replace(o, max_correspondence_dist=min(max_dist, o.max_correspondence_dist))
 
 
 def _coarse_seeds(prep: _Prepared, guess: Pose2, *, search_xy: float, search_theta: float,
