@@ -35,12 +35,72 @@ real walk model (the commanded turn only adds to a step's heading, clamped to th
 the scores in the table are from the real walk model on *other* seeds (held out), and the replay
 is checked against it.
 
+**Plant-mismatch robustness study** (pre-registered: this section, the grid, the statistics and
+the decision rule were written before any of its results were computed). The documented reason to
+use a fractional-order controller is robustness: performance that stays good when the plant
+differs from the one it was tuned on (Monje, Chen, Vinagre, Xue and Feliu, *Fractional-order
+Systems and Controls*, Springer 2010, ch. 4-5: iso-damping, robustness to gain variations). On the
+nominal plant above the fractional family contains the PID and adds nothing, so the study asks
+whether it adds robustness.
+
+- *Plant variations* (a walk differs from the one the controllers were tuned on): the **turn gain**
+  ``g`` in {0.5, 0.75, 1, 1.25, 1.5}, the turn a step realizes per commanded turn
+  (``HumanoidWalkParams.turn_gain``, new in the simulator's walk model: foot or actuator slip, the
+  odometry still reports the commanded turn); the **drift rate** in {1.5, 3, 4.5} deg/m
+  (``HumanoidWalkParams.drift_deg_per_m``); **one extra step of delay** off/on between measuring
+  the heading and correcting it (the command computed from the heading measured before step k is
+  applied to step k + 1; the first step gets no correction). That is a grid of 5 x 3 x 2 = 30
+  cells; the nominal plant is the cell (1, 3 deg/m, no delay).
+- *Two tuning variants*, each the same for both controllers: **(A) nominal-tuned** (primary): the
+  gains tuned above, on the nominal plant (cached: reused from the result file when its tuning
+  configuration and its recorded start points match this run's, else re-tuned). **(B)
+  robust-tuned** (secondary): the same multi-start Nelder-Mead (same starts, same budget, same
+  tolerances, same tuning seeds 0-199), but each tuning seed walks its own plant drawn from a
+  training distribution, turn gain ~ U(0.5, 1.5), drift ~ U(1.5, 4.5) deg/m, extra delay with
+  probability 1/2 (drawn once, from ``default_rng([seed, 3, tuning seed])``, the same for both
+  controllers), and the objective is the mean heading-part ``|y|`` over those 200 (seed, plant) pairs.
+- *Evaluation*: every cell on the same 500 held-out seeds (10000-10499; common random numbers: a
+  seed's step and sensor noise are the same in every cell and for every controller), by the real
+  walk model. No control is walked once per drift rate (without commands the turn gain and the
+  delay change nothing).
+- *Per cell*: each controller's median total ``|y|`` and heading-part ``|y|``; the ratio
+  fractional / PID of the medians; the paired two-sided and one-sided Wilcoxon signed-rank
+  p-values on the heading part (per seed), and the two-sided one on the total.
+- *Summaries* (on the heading part, the primary score, as in the nominal comparison; the same on
+  the total ``|y|`` is reported as secondary): the **worst case**, each controller's largest cell
+  median over the grid, compared by the ratio of the two and a paired one-sided Wilcoxon test of
+  the per-seed values of each controller in its own worst cell; the **grid mean**, each seed's mean
+  ``|heading part|`` over the 30 cells, compared by the ratio of the medians over seeds and a paired
+  one-sided Wilcoxon test. Bootstrap (over seeds, 2000 resamples) 95 % intervals of both ratios.
+- *Decision rule*, per tuning variant: a summary favours the fractional controller when its ratio
+  is < 1 and the one-sided Wilcoxon p (fractional smaller) < 0.025, the PID when the ratio is > 1
+  and p (fractional larger) < 0.025 (0.05 split over the two summaries, Bonferroni). Verdict:
+  **fractional better** if at least one summary favours it and none favours the PID, **PID
+  better** in the mirror case, **mixed** if each is favoured by one, else **no significant
+  difference**. The issue's target "the fractional controller does better than the best integer PID"
+  *holds under plant mismatch* if and only if variant A's verdict is "fractional better"; variant
+  B's verdict is reported beside it. Per-cell p-values are descriptive (30 cells: about 1.5 cells
+  each way below 0.05 by chance alone). The >= 50 % reduction against no control is reported per
+  cell (the fractional controller's total-``|y|`` median against no control's at the same drift).
+
+*Added after the study's results were seen* (post hoc, outside the decision rule, it changes no
+verdict): variant **A-star** (A*) evaluates variant A's fractional gains with
+``FractionalPID(anti_windup=True)``, the PID's own conditional integration, on the same grid. The
+PID has had that anti-windup from the start and the fractional controller had none; variant A's
+delayed cells saturate most steps of both controllers, so part of the gap there is the anti-windup,
+not the orders.
+
+Runtime: the nominal tuning is reused from the result file when it matches (``--retune`` forces
+it); the robust tuning is cached the same way. With the nominal tuning cached and the robust tuning
+run, the whole script takes about 8-9 minutes on 2 cores (robust tuning about 3-4 minutes, the 30-cell
+study about 4-5 minutes); from scratch add the nominal tuning (814 s in the recorded run).
+
 Writes ``benchmarks/results/fractional_control.json`` and ``.md``; prints the Markdown table.
 
 Usage::
 
     .venv/bin/python benchmarks/fractional_control.py [--tune-seeds 200] [--eval-seeds 500] [--starts 8]
-        [--maxfev 600] [--jobs 2]
+        [--maxfev 600] [--jobs 2] [--retune] [--no-robust-tuning]
 """
 
 from __future__ import annotations
@@ -48,9 +108,12 @@ from __future__ import annotations
 import common  # noqa: F401  (one thread for numba, OpenMP and BLAS)
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from collections import deque  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -85,13 +148,43 @@ START_BOX = {"kp": (0.1, 2.5), "ki": (0.2, 5.0), "kd": (0.0, 0.3), "lam": (0.6, 
 
 Factory = Callable[[], Controller | None]
 
+# the robustness study's grid of plant variations and the robust tuning's training distribution
+GRID_TURN_GAIN = (0.5, 0.75, 1.0, 1.25, 1.5)
+GRID_DRIFT = (1.5, 3.0, 4.5)  # deg/m
+GRID_DELAY = (0, 1)  # extra steps between measuring the heading and correcting it
+TRAIN_TURN_GAIN = (0.5, 1.5)  # uniform
+TRAIN_DRIFT = (1.5, 4.5)  # uniform, deg/m
+TRAIN_DELAY_P = 0.5  # probability of one extra step of delay
+ALPHA_SUMMARY = 0.025  # per summary (worst case, grid mean): 0.05 split over the two
+
+
+@dataclass(frozen=True)
+class Plant:
+    """A variation of the walk: turn gain, drift rate and extra delay of the correction."""
+
+    turn_gain: float = 1.0
+    drift_deg_per_m: float = WALK.drift_deg_per_m
+    delay: int = 0  # extra steps
+
+    @property
+    def params(self) -> HumanoidWalkParams:
+        return dataclasses.replace(WALK, turn_gain=self.turn_gain, drift_deg_per_m=self.drift_deg_per_m)
+
+    def label(self) -> str:
+        return f"gain {self.turn_gain:g}, drift {self.drift_deg_per_m:g} deg/m, delay +{self.delay}"
+
+
+NOMINAL = Plant()
+
 
 def pid(kp: float, ki: float, kd: float) -> Factory:
     return lambda: PID(kp=kp, ki=ki, kd=kd, dt=DT, output_limit=TURN_LIMIT)
 
 
-def fo(kp: float, ki: float, kd: float, lam: float, mu: float, memory: int | None = None) -> Factory:
-    return lambda: FractionalPID(kp=kp, ki=ki, kd=kd, lam=lam, mu=mu, dt=DT, memory=memory, output_limit=TURN_LIMIT)
+def fo(kp: float, ki: float, kd: float, lam: float, mu: float, memory: int | None = None,
+       anti_windup: bool = False) -> Factory:
+    return lambda: FractionalPID(kp=kp, ki=ki, kd=kd, lam=lam, mu=mu, dt=DT, memory=memory, output_limit=TURN_LIMIT,
+                                 anti_windup=anti_windup)
 
 
 def no_control() -> None:
@@ -117,18 +210,22 @@ def sensor_noise(seed: int) -> np.ndarray:
     return np.random.default_rng([seed, 7]).normal(0.0, HEADING_SIGMA, MAX_STEPS)
 
 
-def walk(make: Factory, seed: int) -> Walk:
-    """One 3 m walk in the simulator's walk model."""
-    gait = HumanoidWalk(WALK, np.random.default_rng(seed))
+def walk(make: Factory, seed: int, plant: Plant = NOMINAL) -> Walk:
+    """One 3 m walk in the simulator's walk model, on a plant variation (nominal by default)."""
+    gait = HumanoidWalk(plant.params, np.random.default_rng(seed))
     noise = sensor_noise(seed)
     controller = make()
     hold = None if controller is None else HeadingHold(controller, reference=0.0)
+    pending = deque([0.0] * plant.delay)  # commands computed but not applied yet
     v = WALK.max_step_x / WALK.step_period
     true = Pose2()
     walked = foot = 0.0
     steps = saturated = 0
     while walked < DISTANCE - 1e-9 and steps < MAX_STEPS:
         w = 0.0 if hold is None else hold.update(true.theta + noise[steps])
+        if plant.delay:
+            pending.append(w)
+            w = pending.popleft()
         saturated += abs(w) >= TURN_LIMIT * (1 - 1e-9)
         gait.command_velocity(v, w)
         true_step, odom_step, _ = gait.advance(DT)
@@ -145,11 +242,12 @@ class Tape:
 
     steps: np.ndarray  # (n, 3): x, y, theta of each true step when the command is "straight"
     sensor: np.ndarray  # (MAX_STEPS,)
+    plant: Plant = NOMINAL
 
 
-def record(seed: int) -> Tape:
-    """The tape of a seed, from the real walk model walked without control."""
-    gait = HumanoidWalk(WALK, np.random.default_rng(seed))
+def record(seed: int, plant: Plant = NOMINAL) -> Tape:
+    """The tape of a seed on a plant, from the real walk model walked without control."""
+    gait = HumanoidWalk(plant.params, np.random.default_rng(seed))
     v = WALK.max_step_x / WALK.step_period
     rows, walked = [], 0.0
     while walked < DISTANCE - 1e-9 and len(rows) < MAX_STEPS:
@@ -157,23 +255,29 @@ def record(seed: int) -> Tape:
         true_step, odom_step, _ = gait.advance(DT)
         rows.append(true_step.as_array())
         walked += math.hypot(odom_step.x, odom_step.y)
-    return Tape(np.array(rows), sensor_noise(seed))
+    return Tape(np.array(rows), sensor_noise(seed), plant)
 
 
 def replay(make: Factory, tape: Tape) -> Walk:
-    """:func:`walk` from a tape: the commanded turn (clamped) adds to each step's heading."""
+    """:func:`walk` from a tape: the commanded turn (clamped, delayed by the tape's plant, times its
+    turn gain) adds to each step's heading."""
     controller = make()
     hold = None if controller is None else HeadingHold(controller, reference=0.0)
     limit = WALK.max_step_theta
+    gain, delay = tape.plant.turn_gain, tape.plant.delay
+    pending = deque([0.0] * delay)
     x = y = th = foot = 0.0
     saturated = 0
     for k, (sx, sy, st) in enumerate(tape.steps):
         w = 0.0 if hold is None else hold.update(th + tape.sensor[k])
+        if delay:
+            pending.append(w)
+            w = pending.popleft()
         saturated += abs(w) >= TURN_LIMIT * (1 - 1e-9)
         turn = min(limit, max(-limit, w * DT))
         c, s = math.cos(th), math.sin(th)
         x, y = x + c * sx - s * sy, y + s * sx + c * sy
-        th = math.remainder(th + st + turn, 2.0 * math.pi)
+        th = math.remainder(th + st + gain * turn, 2.0 * math.pi)
         foot += sy
     return Walk(y, foot, th, len(tape.steps), saturated)
 
@@ -201,8 +305,8 @@ def search(kind: str, start: dict, tapes: list[Tape], maxfev: int) -> dict:
             "score_m": float(res.fun), "evaluations": count}
 
 
-def tune(kind: str, tapes: list[Tape], *, starts: int, maxfev: int, seed: int, jobs: int) -> dict:
-    """Multi-start bounded Nelder-Mead; returns the best parameters and the search record."""
+def start_points(starts: int, seed: int) -> list[dict]:
+    """The seeded starts of the tuning, shared by both kinds."""
     rng = np.random.default_rng(seed)  # the same stream for both kinds: shared (kp, ki, kd) starts
     points = []
     for i in range(starts):
@@ -210,6 +314,12 @@ def tune(kind: str, tapes: list[Tape], *, starts: int, maxfev: int, seed: int, j
         if i == 0:
             x0["lam"] = x0["mu"] = 1.0  # the fractional controller's first start is a PID
         points.append(x0)
+    return points
+
+
+def tune(kind: str, tapes: list[Tape], *, starts: int, maxfev: int, seed: int, jobs: int) -> dict:
+    """Multi-start bounded Nelder-Mead; returns the best parameters and the search record."""
+    points = start_points(starts, seed)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         runs = list(pool.map(search, [kind] * starts, points, [tapes] * starts, [maxfev] * starts))
     best = min(runs, key=lambda r: r["score_m"])
@@ -255,8 +365,287 @@ def paired(a: list[Walk], b: list[Walk], *, rng: np.random.Generator, boot: int 
     }
 
 
+def training_plants(seeds: list[int], seed: int) -> list[Plant]:
+    """The robust tuning's plant of each tuning seed, drawn from the training distribution."""
+    plants = []
+    for s in seeds:
+        rng = np.random.default_rng([seed, 3, s])
+        plants.append(Plant(turn_gain=float(rng.uniform(*TRAIN_TURN_GAIN)), drift_deg_per_m=float(rng.uniform(*TRAIN_DRIFT)),
+                            delay=int(rng.random() < TRAIN_DELAY_P)))
+    return plants
+
+
+def study_grid() -> list[Plant]:
+    return [Plant(g, d, k) for k in GRID_DELAY for d in GRID_DRIFT for g in GRID_TURN_GAIN]
+
+
+def _jsonable(x: object) -> object:
+    return json.loads(json.dumps(x))
+
+
+def cached_tuning(path: Path, section: str, config: dict, walk_desc: dict, points: list[dict]) -> dict | None:
+    """A tuning record of a previous run of this script, if it ran the same tuning.
+
+    The same: every entry of ``config`` equal, the same walk, and the recorded start points of both
+    kinds equal to this run's ``points`` (which pins the start seed too)."""
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    record_ = old.get(section)
+    if not isinstance(record_, dict) or old.get("walk") != _jsonable(walk_desc):
+        return None
+    if any(record_.get(k) != v for k, v in _jsonable(config).items()):
+        return None
+    for kind, bounds in (("pid", PID_BOUNDS), ("fo", FO_BOUNDS)):
+        runs = record_.get(kind, {}).get("starts", [])
+        if len(runs) != len(points) or any(r.get("start") != {n: pt[n] for n in bounds} for r, pt in zip(runs, points)):
+            return None
+    return record_
+
+
+def evaluate(kind: str, params: dict | None, plant: Plant, seeds: list[int]) -> list[Walk]:
+    """Walks of one controller on one plant (a worker of the study's process pool)."""
+    make = (no_control if kind == "none" else pid(**params) if kind == "pid" else
+            fo(**params, anti_windup=kind == "fo_aw"))
+    return [walk(make, s, plant) for s in seeds]
+
+
+def _p(a: np.ndarray, b: np.ndarray, alternative: str) -> float:
+    """Paired Wilcoxon signed-rank p-value; 1 when the pairs do not differ at all."""
+    if not np.any(a != b):
+        return 1.0
+    return float(wilcoxon(a, b, alternative=alternative).pvalue)
+
+
+def cell_stats(fo_w: list[Walk], pid_w: list[Walk], none_w: list[Walk]) -> dict:
+    hf, hp = (np.abs([w.heading_part for w in ws]) for ws in (fo_w, pid_w))
+    yf, yp, yn = (np.abs([w.y for w in ws]) for ws in (fo_w, pid_w, none_w))
+    sat = [sum(w.saturated for w in ws) / sum(w.steps for w in ws) for ws in (fo_w, pid_w)]
+    return {
+        "fo_lateral_median_m": float(np.median(yf)), "pid_lateral_median_m": float(np.median(yp)),
+        "no_control_lateral_median_m": float(np.median(yn)),
+        "lateral_median_ratio": float(np.median(yf) / np.median(yp)),
+        "wilcoxon_p_lateral": _p(yf, yp, "two-sided"),
+        "fo_heading_part_median_m": float(np.median(hf)), "pid_heading_part_median_m": float(np.median(hp)),
+        "heading_part_median_ratio": float(np.median(hf) / np.median(hp)),
+        "wilcoxon_p_heading_part": _p(hf, hp, "two-sided"),
+        "wilcoxon_p_fo_smaller_heading_part": _p(hf, hp, "less"),
+        "wilcoxon_p_fo_larger_heading_part": _p(hf, hp, "greater"),
+        "fraction_of_seeds_fo_better_heading_part": float(np.mean(hf < hp)),
+        "fo_lateral_median_reduction_vs_no_control": float(1.0 - np.median(yf) / np.median(yn)),
+        "pid_lateral_median_reduction_vs_no_control": float(1.0 - np.median(yp) / np.median(yn)),
+        "fo_saturated_step_fraction": float(sat[0]), "pid_saturated_step_fraction": float(sat[1]),
+    }
+
+
+def grid_summary(fo_c: np.ndarray, pid_c: np.ndarray, labels: list[str], *, rng: np.random.Generator,
+                 boot: int = 2000) -> dict:
+    """Worst case and grid mean of per-seed costs ``(cells, seeds)``, fractional against PID."""
+    mf, mp = np.median(fo_c, axis=1), np.median(pid_c, axis=1)
+    cf, cp = int(np.argmax(mf)), int(np.argmax(mp))
+    gf, gp = fo_c.mean(axis=0), pid_c.mean(axis=0)
+    idx = rng.integers(0, fo_c.shape[1], (boot, fo_c.shape[1]))
+    bf = np.stack([np.median(row[idx], axis=1) for row in fo_c])  # (cells, boot)
+    bp = np.stack([np.median(row[idx], axis=1) for row in pid_c])
+    worst_boot = bf.max(axis=0) / bp.max(axis=0)
+    grid_boot = np.median(gf[idx], axis=1) / np.median(gp[idx], axis=1)
+    ci = lambda r: [float(np.percentile(r, 2.5)), float(np.percentile(r, 97.5))]  # noqa: E731
+    return {
+        "worst_case": {
+            "fo_cell": labels[cf], "pid_cell": labels[cp],
+            "fo_median_m": float(mf[cf]), "pid_median_m": float(mp[cp]), "ratio": float(mf[cf] / mp[cp]),
+            "ratio_ci95": ci(worst_boot),
+            "wilcoxon_p_fo_smaller": _p(fo_c[cf], pid_c[cp], "less"),
+            "wilcoxon_p_fo_larger": _p(fo_c[cf], pid_c[cp], "greater"),
+        },
+        "grid_mean": {
+            "fo_median_m": float(np.median(gf)), "pid_median_m": float(np.median(gp)),
+            "ratio": float(np.median(gf) / np.median(gp)), "ratio_ci95": ci(grid_boot),
+            "wilcoxon_p_fo_smaller": _p(gf, gp, "less"), "wilcoxon_p_fo_larger": _p(gf, gp, "greater"),
+            "fo_mean_of_cell_medians_m": float(mf.mean()), "pid_mean_of_cell_medians_m": float(mp.mean()),
+        },
+    }
+
+
+def decide(summary: dict) -> tuple[str, dict]:
+    """The pre-registered decision rule on the two summaries of the heading part."""
+    favours = {}
+    for name in ("worst_case", "grid_mean"):
+        s_ = summary[name]
+        favours[name] = ("fractional" if s_["ratio"] < 1 and s_["wilcoxon_p_fo_smaller"] < ALPHA_SUMMARY else
+                         "PID" if s_["ratio"] > 1 and s_["wilcoxon_p_fo_larger"] < ALPHA_SUMMARY else "neither")
+    v = set(favours.values())
+    verdict = ("mixed" if {"fractional", "PID"} <= v else "fractional better" if "fractional" in v else
+               "PID better" if "PID" in v else "no significant difference")
+    return verdict, favours
+
+
 def fmt(params: dict | None) -> str:
     return "-" if params is None else ", ".join(f"{k}={v:.3g}" for k, v in params.items())
+
+
+def robustness_study(args: argparse.Namespace, tune_seeds: list[int], held_out: list[int], points: list[dict],
+                     walk_desc: dict, tuning_config: dict, nominal: dict, nominal_walks: dict) -> tuple[dict, list[str]]:
+    """The pre-registered plant-mismatch study (see the module docstring): its result and Markdown."""
+    variants = {"A": {"name": "nominal-tuned", "pid": nominal["pid"], "fo": nominal["fo"], "fo_kind": "fo"}}
+    robust_config = {**tuning_config,
+                     "objective": "mean |heading part of the final lateral deviation| over the tuning seeds, "
+                                  "each seed on its own plant drawn from the training distribution",
+                     "training_distribution": {"turn_gain_uniform": TRAIN_TURN_GAIN, "drift_deg_per_m_uniform": TRAIN_DRIFT,
+                                               "extra_delay_probability": TRAIN_DELAY_P,
+                                               "rng": f"default_rng([{args.seed}, 3, tuning seed])"}}
+    robust: dict | None = None
+    if not args.no_robust_tuning:
+        start = time.perf_counter()
+        plants = training_plants(tune_seeds, args.seed)
+        cache = None if args.retune else cached_tuning(args.out, "robust_tuning", robust_config, walk_desc, points)
+        if cache is not None:
+            pid_t, fo_t, seconds = cache["pid"], cache["fo"], float(cache["seconds"])
+            print(f"robust tuning: reused from {args.out} (tuned in {seconds:.0f} s)", file=sys.stderr)
+        else:
+            tapes = [record(s, plant) for s, plant in zip(tune_seeds, plants)]
+            pid_t = tune("pid", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed, jobs=args.jobs)
+            fo_t = tune("fo", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed, jobs=args.jobs)
+            seconds = time.perf_counter() - start
+        robust = {**robust_config, "pid": pid_t, "fo": fo_t, "seconds": seconds, "cached": cache is not None,
+                  "this_run_seconds": time.perf_counter() - start,
+                  "training_plants_summary": {
+                      "turn_gain_mean": float(np.mean([q.turn_gain for q in plants])),
+                      "drift_mean_deg_per_m": float(np.mean([q.drift_deg_per_m for q in plants])),
+                      "delayed_fraction": float(np.mean([q.delay for q in plants]))}}
+        variants["B"] = {"name": "robust-tuned", "pid": pid_t, "fo": fo_t, "fo_kind": "fo"}
+    # post hoc, added after the pre-registered results were seen, outside the decision rule: the PID
+    # has conditional integration (anti-windup) and FractionalPID had none; variant A's gains with
+    # the fractional controller given the PID's anti-windup scheme (FractionalPID(anti_windup=True))
+    variants["A*"] = {"name": "nominal-tuned, fractional with the PID's anti-windup (post hoc)", "pid": nominal["pid"],
+                      "fo": nominal["fo"], "fo_kind": "fo_aw", "post_hoc": True}
+
+    grid = study_grid()
+    labels = [q.label() for q in grid]
+    start = time.perf_counter()
+    tasks = [("none", None, Plant(1.0, d, 0)) for d in GRID_DRIFT]
+    tasks += [(kind, variants[v]["pid" if kind == "pid" else "fo"]["params"], q) for v in variants for q in grid
+              for kind in ("pid", variants[v]["fo_kind"]) if not (v == "A*" and kind == "pid")]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        outs = list(pool.map(evaluate, *zip(*tasks), [held_out] * len(tasks)))
+    study_s = time.perf_counter() - start
+    by_task = {(kind, None if params is None else tuple(params.items()), q): w for (kind, params, q), w in zip(tasks, outs)}
+    none = {d: by_task[("none", None, Plant(1.0, d, 0))] for d in GRID_DRIFT}
+    # the study's nominal cell of variant A is the nominal table's evaluation, walk for walk
+    same = all(a.y == b.y for kind, name in (("pid", "best integer PID"), ("fo", "fractional PI^lambda D^mu"))
+               for a, b in zip(by_task[(kind, tuple(nominal[kind]["params"].items()), NOMINAL)], nominal_walks[name]))
+    same = same and all(a.y == b.y for a, b in zip(none[WALK.drift_deg_per_m], nominal_walks["no control"]))
+    # the replay (what the robust tuning optimizes) against the walk model, on varied plants
+    checks = [Plant(0.5, 1.5, 1), Plant(1.5, 4.5, 1), Plant(0.75, 4.5, 0), Plant(1.25, 1.5, 0)]
+    replay_error = 0.0
+    for kind in ("pid", "fo"):
+        params = variants["A"][kind]["params"]
+        make = pid(**params) if kind == "pid" else fo(**params)
+        for q in checks:
+            ws = by_task[(kind, tuple(params.items()), q)]
+            replay_error = max(replay_error, max(abs(replay(make, record(s, q)).y - ws[i].y)
+                                                 for i, s in enumerate(held_out[:10])))
+
+    out: dict = {"grid": {"turn_gain": GRID_TURN_GAIN, "drift_deg_per_m": GRID_DRIFT, "extra_delay_steps": GRID_DELAY},
+                 "seeds": [held_out[0], held_out[-1]], "alpha_per_summary": ALPHA_SUMMARY,
+                 "primary_score": "heading part of |y|", "robust_tuning": robust,
+                 "nominal_cell_reproduces_nominal_table": bool(same),
+                 "replay_max_error_on_varied_plants_m": replay_error, "evaluation_s": study_s, "variants": {}}
+    md = ["", "## Plant-mismatch robustness (pre-registered)", "",
+          f"Grid: turn gain (realized / commanded turn) {', '.join(f'{g:g}' for g in GRID_TURN_GAIN)}; drift "
+          f"{', '.join(f'{d:g}' for d in GRID_DRIFT)} deg/m; extra delay of the correction 0 or 1 step: "
+          f"{len(grid)} cells, each on the same {len(held_out)} held-out seeds (real walk model, common random numbers). "
+          "**A, nominal-tuned** (primary): the gains of the table above. **B, robust-tuned** (secondary): both re-tuned "
+          "by the same multi-start Nelder-Mead and budget, each tuning seed on its own plant drawn from turn gain "
+          f"U{TRAIN_TURN_GAIN}, drift U{TRAIN_DRIFT} deg/m, extra delay with probability {TRAIN_DELAY_P:g}. "
+          "Per cell: medians of the total lateral deviation |y| and of its heading part, fractional / PID ratios, "
+          "paired two-sided Wilcoxon p on the heading part. Decision rule, fixed before the results: a summary (worst "
+          "case: each controller's largest cell median; grid mean: each seed's mean over the cells) favours a "
+          f"controller when its median is lower with a one-sided paired Wilcoxon p < {ALPHA_SUMMARY:g} (0.05 split over "
+          "the two summaries); *fractional better* if a summary favours it and none the PID. The target holds under "
+          "plant mismatch iff variant A says *fractional better*."]
+    for v, spec in variants.items():
+        pid_p, fo_p, fk = spec["pid"]["params"], spec["fo"]["params"], spec["fo_kind"]
+        cells = []
+        for q, label in zip(grid, labels):
+            fo_w = by_task[(fk, tuple(fo_p.items()), q)]
+            pid_w = by_task[("pid", tuple(pid_p.items()), q)]
+            cells.append({"turn_gain": q.turn_gain, "drift_deg_per_m": q.drift_deg_per_m, "extra_delay_steps": q.delay,
+                          "label": label, **cell_stats(fo_w, pid_w, none[q.drift_deg_per_m])})
+        cost = {key: {m: np.stack([np.abs([getattr(w, m) for w in by_task[(kind, tuple(params.items()), q)]])
+                                   for q in grid]) for m in ("heading_part", "y")}
+                for key, kind, params in (("fo", fk, fo_p), ("pid", "pid", pid_p))}
+        rng = np.random.default_rng([args.seed, 4])
+        heading = grid_summary(cost["fo"]["heading_part"], cost["pid"]["heading_part"], labels, rng=rng)
+        lateral = grid_summary(cost["fo"]["y"], cost["pid"]["y"], labels, rng=rng)
+        verdict, favours = decide(heading)
+        lateral_verdict, lateral_favours = decide(lateral)
+        p2 = np.array([c["wilcoxon_p_heading_part"] for c in cells])
+        r = np.array([c["heading_part_median_ratio"] for c in cells])
+        reductions = [c["fo_lateral_median_reduction_vs_no_control"] for c in cells]
+        out["variants"][v] = {
+            "name": spec["name"], "post_hoc": bool(spec.get("post_hoc", False)), "fractional_kind": fk,
+            "pid_params": pid_p, "fo_params": fo_p, "cells": cells,
+            "summary_heading_part": heading, "summary_lateral": lateral,
+            "verdict": verdict, "favours": favours,
+            "secondary_verdict_lateral": lateral_verdict, "secondary_favours_lateral": lateral_favours,
+            "cells_fo_better_p05": int(np.sum((r < 1) & (p2 < 0.05))), "cells_pid_better_p05": int(np.sum((r > 1) & (p2 < 0.05))),
+            "fo_min_lateral_reduction_vs_no_control": float(min(reductions)),
+            "fo_reduction_at_least_50pct_in_every_cell": bool(min(reductions) >= 0.5),
+        }
+        rv = out["variants"][v]
+        md += ["", f"### {v}: {spec['name']}", "",
+               f"PID {fmt(pid_p)}; fractional {fmt(fo_p)}"
+               + (", with conditional integration (`FractionalPID(anti_windup=True)`)" if fk == "fo_aw" else "") + "."
+               + (" Training objective (mean heading part over the 200 seed-plant pairs): PID "
+                  f"{100 * spec['pid']['score_m']:.3f} cm ({spec['pid']['evaluations']} evaluations), fractional "
+                  f"{100 * spec['fo']['score_m']:.3f} cm ({spec['fo']['evaluations']} evaluations)." if v == "B" else "")
+               + (" **Post hoc**: added after the pre-registered results were seen, because the PID has conditional "
+                  "integration (anti-windup) and the fractional controller had none, and variant A saturates in the "
+                  "delayed cells; it is outside the decision rule and does not change the verdict." if spec.get("post_hoc")
+                  else ""), "",
+               "| turn gain | drift, deg/m | delay | lateral median, fractional / PID | ratio | "
+               "heading part median, fractional / PID | ratio | Wilcoxon p | fractional: reduction vs no control | "
+               "saturated steps, fractional / PID |",
+               "|---|---|---|---|---|---|---|---|---|---|"]
+        for c in cells:
+            md.append(
+                f"| {c['turn_gain']:g} | {c['drift_deg_per_m']:g} | +{c['extra_delay_steps']} | "
+                f"{100 * c['fo_lateral_median_m']:.2f} / {100 * c['pid_lateral_median_m']:.2f} cm | "
+                f"{c['lateral_median_ratio']:.3f} | "
+                f"{100 * c['fo_heading_part_median_m']:.2f} / {100 * c['pid_heading_part_median_m']:.2f} cm | "
+                f"{c['heading_part_median_ratio']:.3f} | {c['wilcoxon_p_heading_part']:.2g} | "
+                f"{100 * c['fo_lateral_median_reduction_vs_no_control']:.1f} % | "
+                f"{100 * c['fo_saturated_step_fraction']:.1f} / {100 * c['pid_saturated_step_fraction']:.1f} % |")
+        for title, sm, fav, ver in (("heading part (primary)", heading, favours, verdict),
+                                    ("total lateral deviation (secondary)", lateral, lateral_favours, lateral_verdict)):
+            w, g = sm["worst_case"], sm["grid_mean"]
+            md += ["", f"Summary, {title}: worst case fractional {100 * w['fo_median_m']:.2f} cm ({w['fo_cell']}) vs PID "
+                   f"{100 * w['pid_median_m']:.2f} cm ({w['pid_cell']}), ratio {w['ratio']:.3f} (95 % CI "
+                   f"{w['ratio_ci95'][0]:.3f}-{w['ratio_ci95'][1]:.3f}), p = {w['wilcoxon_p_fo_smaller']:.2g} (fractional "
+                   f"smaller) / {w['wilcoxon_p_fo_larger']:.2g} (larger); grid mean, median over seeds, fractional "
+                   f"{100 * g['fo_median_m']:.2f} cm vs PID {100 * g['pid_median_m']:.2f} cm, ratio {g['ratio']:.3f} (95 % CI "
+                   f"{g['ratio_ci95'][0]:.3f}-{g['ratio_ci95'][1]:.3f}), p = {g['wilcoxon_p_fo_smaller']:.2g} / "
+                   f"{g['wilcoxon_p_fo_larger']:.2g} (mean of the cell medians {100 * g['fo_mean_of_cell_medians_m']:.2f} vs "
+                   f"{100 * g['pid_mean_of_cell_medians_m']:.2f} cm). Worst case favours: {fav['worst_case']}; grid mean "
+                   f"favours: {fav['grid_mean']}: **{ver}**."]
+        md += ["", f"Cells with a two-sided p < 0.05 on the heading part: {rv['cells_fo_better_p05']} for the fractional "
+               f"controller, {rv['cells_pid_better_p05']} for the PID (of {len(cells)}). Fractional controller against no "
+               f"control: smallest reduction of the median lateral deviation over the grid "
+               f"{100 * rv['fo_min_lateral_reduction_vs_no_control']:.1f} % (target >= 50 %)."]
+    a = out["variants"]["A"]["verdict"]
+    out["target_fo_beats_best_pid_under_plant_mismatch"] = a == "fractional better"
+    md += ["", f"**Target (fractional better than the best PID) under plant mismatch, variant A: "
+           f"{'holds' if a == 'fractional better' else 'does not hold'}** ({a})"
+           + (f"; variant B: {out['variants']['B']['verdict']}" if "B" in out["variants"] else "")
+           + f"; post hoc A*: {out['variants']['A*']['verdict']}."
+           + f" Study evaluation {study_s:.0f} s in {args.jobs} processes"
+           + (f"; robust tuning {robust['seconds']:.0f} s" + (" (cached from an earlier run)" if robust["cached"] else "")
+              if robust else "")
+           + f". Replay against the walk model on varied plants: {replay_error:.1e} m; the study's nominal cell "
+           f"{'reproduces' if same else 'does NOT reproduce'} the table above walk for walk."]
+    return out, md
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -266,19 +655,41 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--starts", type=int, default=8)
     parser.add_argument("--maxfev", type=int, default=600, help="objective evaluations per start at most")
     parser.add_argument("--seed", type=int, default=0, help="seed of the tuning starts and the bootstrap")
-    parser.add_argument("--jobs", type=int, default=2, help="processes for the tuning starts")
+    parser.add_argument("--jobs", type=int, default=2, help="processes for the tuning starts and the study")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--retune", action="store_true",
+                        help="tune again even when the result file holds the same tuning (cached)")
+    parser.add_argument("--no-robust-tuning", action="store_true",
+                        help="leave out the robustness study's variant B (tuning on a distribution of plants)")
     args = parser.parse_args(argv)
     tune_seeds = list(range(args.tune_seeds))
     held_out = list(range(10_000, 10_000 + args.eval_seeds))
+    run_start = time.perf_counter()
+    walk_desc = {"distance_m": DISTANCE, "step_period_s": WALK.step_period, "step_x_m": WALK.max_step_x,
+                 "drift_deg_per_m": WALK.drift_deg_per_m, "step_noise_xy_m": list(WALK.step_noise[:2]),
+                 "step_heading_noise_deg": math.degrees(WALK.step_noise[2]),
+                 "heading_sensor_sigma_deg": math.degrees(HEADING_SIGMA),
+                 "turn_limit_deg_per_step": math.degrees(WALK.max_step_theta)}
+    tuning_config = {"method": "scipy.optimize.minimize Nelder-Mead with bounds, multi-start",
+                     "objective": "mean |heading part of the final lateral deviation| over the tuning seeds",
+                     "seeds": [tune_seeds[0], tune_seeds[-1]], "starts": args.starts, "maxfev_per_start": args.maxfev,
+                     "tolerances": {"xatol": 1e-3, "fatol_m": 1e-6},
+                     "pid_bounds": PID_BOUNDS, "fo_bounds": FO_BOUNDS, "start_box": START_BOX}
+    points = start_points(args.starts, args.seed)
 
     start = time.perf_counter()
     tapes = [record(s) for s in tune_seeds]
-    pid_tuning = tune("pid", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed,
-                      jobs=args.jobs)
-    fo_tuning = tune("fo", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed,
-                      jobs=args.jobs)
-    tuning_s = time.perf_counter() - start
+    cache = None if args.retune else cached_tuning(args.out, "tuning", tuning_config, walk_desc, points)
+    if cache is not None:
+        pid_tuning, fo_tuning, tuning_s = cache["pid"], cache["fo"], float(cache["seconds"])
+        print(f"nominal tuning: reused from {args.out} (tuned in {tuning_s:.0f} s)", file=sys.stderr)
+    else:
+        pid_tuning = tune("pid", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed,
+                          jobs=args.jobs)
+        fo_tuning = tune("fo", tapes, starts=args.starts, maxfev=args.maxfev, seed=args.seed,
+                          jobs=args.jobs)
+        tuning_s = time.perf_counter() - start
+    tuning_this_run_s = time.perf_counter() - start
     pid_params, fo_params = pid_tuning["params"], fo_tuning["params"]
     # FO contains PID: at lambda = mu = 1 and the PID's gains it must score the same
     fo_at_pid = objective(fo(**pid_params, lam=1.0, mu=1.0), tapes)
@@ -314,20 +725,14 @@ def main(argv: list[str] | None = None) -> int:
     verdict = ("the fractional controller is better than the PID" if fo_beats else
                "the fractional controller is worse than the PID" if fo_worse else
                "no significant difference between the fractional controller and the PID")
+    robustness, robustness_md = robustness_study(args, tune_seeds, held_out, points, walk_desc, tuning_config,
+                                                 {"pid": pid_tuning, "fo": fo_tuning}, walks)
     result = {
         "benchmark": "fractional_control",
-        "walk": {"distance_m": DISTANCE, "step_period_s": WALK.step_period, "step_x_m": WALK.max_step_x,
-                 "drift_deg_per_m": WALK.drift_deg_per_m, "step_noise_xy_m": list(WALK.step_noise[:2]),
-                 "step_heading_noise_deg": math.degrees(WALK.step_noise[2]),
-                 "heading_sensor_sigma_deg": math.degrees(HEADING_SIGMA),
-                 "turn_limit_deg_per_step": math.degrees(WALK.max_step_theta)},
-        "tuning": {"method": "scipy.optimize.minimize Nelder-Mead with bounds, multi-start",
-                   "objective": "mean |heading part of the final lateral deviation| over the tuning seeds",
-                   "seeds": [tune_seeds[0], tune_seeds[-1]], "starts": args.starts, "maxfev_per_start": args.maxfev,
-                   "tolerances": {"xatol": 1e-3, "fatol_m": 1e-6},
-                   "pid_bounds": PID_BOUNDS, "fo_bounds": FO_BOUNDS, "start_box": START_BOX,
+        "walk": walk_desc,
+        "tuning": {**tuning_config,
                    "pid": pid_tuning, "fo": fo_tuning, "fo_at_pid_params_lambda_mu_1_score_m": fo_at_pid,
-                   "seconds": tuning_s},
+                   "seconds": tuning_s, "cached": cache is not None, "this_run_seconds": tuning_this_run_s},
         "evaluation_seeds": [held_out[0], held_out[-1]],
         "evaluation_s": eval_s,
         "replay_max_error_m": replay_error,
@@ -342,7 +747,11 @@ def main(argv: list[str] | None = None) -> int:
                     "fo_beats_best_pid": "heading-part median ratio < 1 with its bootstrap 95 % CI below 1 "
                                          "and a one-sided paired Wilcoxon p < 0.05"},
         "targets_met": {"fo_reduction_vs_no_control": fo_row["lateral_median_reduction_vs_no_control"] >= 0.5,
-                        "fo_beats_best_pid": bool(fo_beats)},
+                        "fo_beats_best_pid": bool(fo_beats),
+                        "fo_beats_best_pid_under_plant_mismatch": robustness["target_fo_beats_best_pid_under_plant_mismatch"]},
+        "robust_tuning": robustness.pop("robust_tuning"),
+        "robustness": robustness,
+        "total_s": time.perf_counter() - run_start,
         "machine": machine(),
     }
     write_result(args.out, result)
@@ -386,7 +795,13 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Evaluations used: PID {pid_tuning['evaluations']}, fractional {fo_tuning['evaluations']} of "
         f"{args.starts * args.maxfev} each. Machine: {result['machine']['platform']}, {result['machine']['cpu']}, "
-        f"one thread per process, tuning in {args.jobs} processes; tuning {tuning_s:.0f} s, evaluation {eval_s:.0f} s.",
+        f"one thread per process, tuning in {args.jobs} processes; tuning {tuning_s:.0f} s"
+        + (" (cached: reused from an earlier run's result file with the same tuning configuration and start points)"
+           if cache is not None else "")
+        + f", evaluation {eval_s:.0f} s.",
+        *robustness_md,
+        "",
+        f"Whole script in this run: {result['total_s']:.0f} s.",
     ]
     md = "\n".join(lines) + "\n"
     write_text_atomic(args.out.with_suffix(".md"), md)

@@ -112,6 +112,12 @@ class FractionalPID:
         Number of past errors kept (short-memory principle); ``None`` keeps all.
     output_limit
         Symmetric bound on the command, or ``None``.
+    anti_windup
+        Conditional integration, the anti-windup of :class:`seeknav.control.pid.PID`: while the
+        command is saturated in the direction of the error, that error is left out of the
+        integral's history (counted as 0 there; the derivative still sees it). With
+        ``lam = mu = 1`` the controller is then the PID also when it saturates. Off by default
+        (every error is integrated, saturated or not).
 
     Examples
     --------
@@ -134,6 +140,7 @@ class FractionalPID:
         dt: float,
         memory: int | None = None,
         output_limit: float | None = None,
+        anti_windup: bool = False,
     ) -> None:
         for name, value in (("kp", kp), ("ki", ki), ("kd", kd)):
             if not math.isfinite(value):
@@ -151,6 +158,7 @@ class FractionalPID:
         self.lam, self.mu, self.dt = float(lam), float(mu), float(dt)
         self.memory = memory
         self.output_limit = output_limit
+        self.anti_windup = bool(anti_windup)
         self._capacity = memory if memory is not None else 64
         self._wi = grunwald_letnikov_weights(-self.lam, self._capacity) * self.dt**self.lam
         self._wd = grunwald_letnikov_weights(self.mu, self._capacity) * self.dt ** (-self.mu)
@@ -158,15 +166,17 @@ class FractionalPID:
 
     def reset(self) -> None:
         self._history = np.zeros(self._capacity)  # newest error first
+        self._integrated = np.zeros(self._capacity)  # the errors the integral counts (anti-windup)
         self._count = 0
 
     def _grow(self) -> None:
         cap = 2 * self._capacity
         self._wi = grunwald_letnikov_weights(-self.lam, cap) * self.dt**self.lam
         self._wd = grunwald_letnikov_weights(self.mu, cap) * self.dt ** (-self.mu)
-        hist = np.zeros(cap)
+        hist, integ = np.zeros(cap), np.zeros(cap)
         hist[: self._capacity] = self._history
-        self._history, self._capacity = hist, cap
+        integ[: self._capacity] = self._integrated
+        self._history, self._integrated, self._capacity = hist, integ, cap
 
     def update(self, error: float) -> float:
         e = float(error)
@@ -178,9 +188,16 @@ class FractionalPID:
         self._history[0] = e
         self._count += 1
         n = min(self._count, self._capacity)
-        integral = float(self._wi[:n] @ self._history[:n])
+        if self.anti_windup:
+            self._integrated[1:] = self._integrated[:-1]
+            self._integrated[0] = e
+            integral = float(self._wi[:n] @ self._integrated[:n])
+        else:
+            integral = float(self._wi[:n] @ self._history[:n])
         derivative = float(self._wd[:n] @ self._history[:n])
         u = self.kp * e + self.ki * integral + self.kd * derivative
-        if self.output_limit is not None:
-            u = max(-self.output_limit, min(self.output_limit, u))
+        if self.output_limit is not None and abs(u) > self.output_limit:
+            if self.anti_windup and (u > 0) == (e > 0):  # integrating this error would deepen the saturation
+                self._integrated[0] = 0.0
+            u = math.copysign(self.output_limit, u)
         return u

@@ -9,7 +9,9 @@ Each model moves the *true* pose and reports *odometry*, the robot's own, drifti
 - :class:`HumanoidWalk`: motion is a sequence of discrete steps, each bounded in length and
   turn and lasting ``step_period`` seconds. The true step deviates from the planned one by a
   systematic heading drift of ``drift_deg_per_m`` degrees per metre walked plus Gaussian noise,
-  as a NAO walk does; the odometry reports the planned step with small noise.
+  as a NAO walk does, and its turn is ``turn_gain`` times the planned turn (1 by default; another
+  value models actuator or foot slip that the robot does not sense); the odometry reports the
+  planned step with small noise.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 
 __all__ = ["DifferentialDriveParams", "HumanoidWalkParams", "DifferentialDrive", "HumanoidWalk", "arc_pose"]
@@ -57,6 +60,13 @@ class HumanoidWalkParams:
     drift_deg_per_m: float = 3.0
     step_noise: tuple[float, float, float] = (0.004, 0.003, math.radians(0.8))
     odom_noise: tuple[float, float, float] = (0.001, 0.001, math.radians(0.2))
+    # realized / planned turn of a step (foot or actuator slip); the odometry still reports the
+    # planned turn. 1: the walk turns as planned.
+    turn_gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.turn_gain) and self.turn_gain >= 0.0):
+            raise BadInput(f"turn_gain must be finite and >= 0, got {self.turn_gain}", field="turn_gain")
 
 
 class DifferentialDrive:
@@ -203,7 +213,7 @@ class HumanoidWalk:
         true = Pose2(
             planned.x + rng.normal(0.0, sx) * (walked > 0),
             planned.y + rng.normal(0.0, sy) * (walked > 0),
-            planned.theta + math.radians(p.drift_deg_per_m) * walked + rng.normal(0.0, st),
+            p.turn_gain * planned.theta + math.radians(p.drift_deg_per_m) * walked + rng.normal(0.0, st),
         )
         odom = Pose2(planned.x + rng.normal(0.0, ox), planned.y + rng.normal(0.0, oy), planned.theta + rng.normal(0.0, ot))
         self._current = (true, odom)
