@@ -28,7 +28,11 @@ reference by :func:`seeknav.slam.metrics.revisit_consistency`: each scan's point
 trajectory; the median point-to-surface distance and the share within 3 cm; and by
 :func:`~seeknav.slam.metrics.consecutive_consistency`, each scan against the one before it.
 Where seeknav's trajectory is more consistent than the reference, the reference's own error
-bounds how closely any estimate can agree with it.
+bounds how closely any estimate can agree with it. The *reference audit* lists the consecutive
+pairs where the scans contradict the reference's step and not seeknav's (under the
+reference's relative pose the two scans lie more than 5 cm apart, median point-to-surface,
+under seeknav's less than 2 cm) and counts the reverse; the global error is also given over
+the random pairs whose span holds no such step.
 
 The Mines URG-04LX log (raw wheel odometry, no reference) gives the map picture
 (``results/slam.mines.png``), the loop closures found and the consistency at revisited places
@@ -68,7 +72,12 @@ from seeknav.io.atomic import write_text_atomic  # noqa: E402
 from seeknav.io.carmen import format_flaser  # noqa: E402
 from seeknav.io.laserlog import read_laser_log  # noqa: E402
 from seeknav.io.tum import read_tum  # noqa: E402
-from seeknav.slam.metrics import consecutive_consistency, evaluate_trajectory, revisit_consistency  # noqa: E402
+from seeknav.slam.metrics import (  # noqa: E402
+    consecutive_consistency,
+    evaluate_trajectory,
+    relative_errors,
+    revisit_consistency,
+)
 
 RADISH = ("intel", "acapulco", "belgioioso", "csail", "freiburg-101", "orebro", "seattle")
 NOISE = {
@@ -167,20 +176,50 @@ def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int,
     _, est = read_tum(out / "trajectory.tum")
     if len(est) != len(ref):
         raise RuntimeError(f"{log.name} ({method}): {len(est)} poses for {len(ref)} scans")
-    return report, {**_errors(est, ref, seed), "revisits": _consistency(points, est)}, 1e3 * cpu / len(ref)
+    return report, {**_errors(est, ref, seed), "revisits": _consistency(points, est)}, 1e3 * cpu / len(ref), est
+
+
+CONTRADICTED_M, AGREEING_M = 0.05, 0.02  # the reference audit's thresholds (module docstring)
+
+
+def reference_audit(points: list[np.ndarray], ref: list[Pose2], est: list[Pose2], seed: int) -> dict:
+    """The consecutive steps where the scans contradict the reference and not ``est`` (and the
+    reverse count), and the global error of ``est`` over random pairs spanning none of them."""
+    def step(poses: list[Pose2], k: int) -> float:
+        return consecutive_consistency(points[k:k + 2], poses[k:k + 2]).distance_m.median
+
+    contradicted, reverse = [], 0
+    for k in range(len(ref) - 1):
+        r, e = step(ref, k), step(est, k)
+        if r > CONTRADICTED_M and e < AGREEING_M:
+            contradicted.append(k)
+        elif e > CONTRADICTED_M and r < AGREEING_M:
+            reverse += 1
+    n = len(ref)
+    pairs = np.random.default_rng(seed).integers(0, n, size=(20000, 2))
+    pairs = np.sort(pairs[pairs[:, 0] != pairs[:, 1]], axis=1)
+    bad = np.asarray(contradicted, dtype=np.int64)
+    # pair (i, j) spans step k when i <= k < j
+    spans = np.searchsorted(bad, pairs[:, 1], side="left") - np.searchsorted(bad, pairs[:, 0], side="left")
+    clean = pairs[spans == 0][:1000]
+    t, r = relative_errors(est, ref, clean)
+    return {"contradicted_reference_steps": contradicted, "contradicted_seeknav_steps": reverse,
+            "clean_pairs": int(len(clean)), "clean_global_m": float(t.mean()) if len(t) else None,
+            "clean_global_deg": float(np.degrees(r).mean()) if len(r) else None}
 
 
 def run_radish(name: str, seed: int, work: Path, max_scans: int | None, gmapping: bool) -> dict:
     rng = np.random.default_rng([seed, RADISH.index(name) if name in RADISH else 99])
     log = work / f"{name}-corrupted.log"
     ref, odo, points = write_corrupted_log(name, log, rng, max_scans)
-    report, errors, cpu_ms = _run_method(log, work / name, "graph", ref, seed, points)
+    report, errors, cpu_ms, est = _run_method(log, work / name, "graph", ref, seed, points)
     row = {"scans": len(ref), "odometry": {**_errors(odo, ref, seed), "revisits": _consistency(points, odo)},
            "reference_revisits": _consistency(points, ref), "graph": errors,
+           "reference_audit": reference_audit(points, ref, est, seed),
            "ms_per_scan": 1e3 * report["mean_s_per_scan"], "cpu_ms_per_scan": cpu_ms,
            "wall_time_s": report["wall_time_s"], "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"]}
     if gmapping:
-        g_report, g_errors, g_cpu = _run_method(log, work / f"{name}-gmapping", "gmapping", ref, seed, points)
+        g_report, g_errors, g_cpu, _ = _run_method(log, work / f"{name}-gmapping", "gmapping", ref, seed, points)
         row["gmapping"] = {**g_errors, "particles": GMAPPING_PARTICLES, "ms_per_scan": 1e3 * g_report["mean_s_per_scan"],
                            "cpu_ms_per_scan": g_cpu, "wall_time_s": g_report["wall_time_s"],
                            "peak_memory_mb": g_report["peak_memory_mb"],
@@ -265,6 +304,21 @@ def markdown(report: dict) -> str:
                 r.get("gmapping", {}).get("revisits"))
         for label, pick in (("revisits", lambda c: c), ("consecutive", lambda c: c["consecutive"])):
             lines.append(f"| {name} | {label} | " + " | ".join(cell(None if c is None else pick(c)) for c in rows) + " |")
+    audits = {name: r["reference_audit"] for name, r in report["radish"].items() if "reference_audit" in r}
+    if audits:
+        lines += ["", "## Reference audit", "",
+                  f"Consecutive steps where the scans contradict the reference (scans more than {100 * CONTRADICTED_M:.0f} cm "
+                  f"apart under its step, less than {100 * AGREEING_M:.0f} cm under seeknav's), the reverse count, and "
+                  "seeknav's global error over random pairs whose span holds no contradicted step.", "",
+                  "| log | contradicted reference steps | contradicted seeknav steps | graph global (m / deg), all pairs "
+                  "| graph global (m / deg), pairs spanning none | pairs |", "|---|---|---|---|---|---|"]
+        for name, a in audits.items():
+            g = report["radish"][name]["graph"]
+            steps = a["contradicted_reference_steps"]
+            shown = ", ".join(str(k) for k in steps[:8]) + (", ..." if len(steps) > 8 else "")
+            clean = "" if a["clean_global_m"] is None else f"{a['clean_global_m']:.3f} / {a['clean_global_deg']:.2f}"
+            lines.append(f"| {name} | {len(steps)} ({shown}) | {a['contradicted_seeknav_steps']} | "
+                         f"{g['global_m']:.3f} / {g['global_deg']:.2f} | {clean} | {a['clean_pairs']} |")
     t = report["targets"]
     lines += ["", "ms per scan is wall time inside `run_slam` (SLAM and map building); CPU ms per scan is the "
               "process CPU time of the whole call (reading the log and writing the outputs too), the steadier "
