@@ -43,9 +43,14 @@ Cauchy weights ``1 / (1 + (d / s)^2)`` (iteratively reweighted least squares, ea
 still Censi's exact solution). Trimmed PLICP has many nearby fixed points (the kept set and
 the lines jump as the estimate moves, so runs from different starts stop a degree or a few
 centimetres apart on the same surfaces); the robust cost is continuous, so runs that reached
-the same basin end at the same pose. A first fit is accepted only if it is still consistent
-after polishing. This widens the basin of convergence to the 0.3 m / 15 degree errors of
-key-scan odometry at about the cost of one PLICP run where no search is needed.
+the same basin end at the same pose. A consistent first fit is finished by plain trimmed
+PLICP on all the points and kept unless the polish moves it by more than 3 cm or 0.5 degrees
+(it then stopped short of its basin's bottom, and the polished fit, judged again, replaces
+it): the weighted polish is slightly biased (replayed over a simulated exploration at 10 Hz
+it turned 0.01 to 0.05 degrees per scan too far on average, trimmed PLICP 0.0015), which
+laser odometry at the sensor's rate would integrate. This widens the basin of convergence to
+the 0.3 m / 15 degree errors of key-scan odometry at about the cost of two PLICP runs where
+no search is needed.
 
 Hot loops are compiled with numba (``cache=True``); the first call compiles them.
 
@@ -838,6 +843,8 @@ def match_scans(
     polish_max_dist: float = 0.25,
     hypothesis_epsilon: float = 1e-3,
     hypothesis_points: int = 200,
+    polish_jump_xy: float = 0.03,
+    polish_jump_theta: float = math.radians(0.5),
 ) -> ScanMatchResult:
     """PLICP from ``initial_guess``, with a coarse correlative search when the fit is inconsistent.
 
@@ -865,13 +872,17 @@ def match_scans(
     reached the same basin end at the same pose. A polishing run that does not converge leaves
     the fit as it was.
 
-    A consistent first fit is polished and checked again; if it is still consistent, it is the
-    result. Otherwise a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
+    A consistent first fit is refined by plain trimmed PLICP on all the points (``options``);
+    if that is still consistent it is the result, unless polishing moves it by more than
+    ``polish_jump_xy`` or ``polish_jump_theta``: then the polished fit, if consistent, is the
+    result (the trimmed one stopped at a nearby fixed point, off its basin's bottom), and
+    otherwise the search runs. The trimmed fit is preferred because the polish is slightly
+    biased (see the module docstring), which laser odometry would integrate. Otherwise a grid of ``ref_T_cur`` within ``search_xy`` metres and ``search_theta``
     radians of the guess is scored on a likelihood lookup of the reference scan (Olson 2009),
     and hypotheses are run from the ``hypotheses`` best-scoring, well-separated cells, best
     first, stopping at the first consistent fit; without one, the fit with the largest support
     (points close to a reference segment minus contradicting points) wins. That fit is
-    polished, and the polished first fit stays instead if its support is larger. The result
+    polished. The result
     counts as converged when its consensus (``close_fraction``) is at least
     ``min_close_fraction`` and its rms error at most ``max_rms``.
 
@@ -906,7 +917,10 @@ def match_scans(
         Convergence test of the hypotheses (metres and radians).
     hypothesis_points
         The hypotheses use about this many current points at most (every ``k``-th). Without
-        polishing the result is a hypothesis, so its statistics count those points only.
+        polishing a searched result is a hypothesis, so its statistics count those points only.
+    polish_jump_xy, polish_jump_theta
+        How far the polish may move an accepted first fit before the polished fit replaces it
+        (metres, radians).
 
     Returns
     -------
@@ -936,6 +950,7 @@ def match_scans(
                           epsilon_theta=max(options.epsilon_theta, hypothesis_epsilon))
     thin = prep.thinned(-(-prep.n_cur // max(hypothesis_points, 1)))
     polish_options = _polish_options(options, polish_max_dist)
+    probe_options = replace(polish_options, max_iterations=min(polish_options.max_iterations, 6))
     iterations = 0
 
     def polish(res: ScanMatchResult) -> ScanMatchResult:
@@ -954,11 +969,30 @@ def match_scans(
     iterations += first.iterations
     best = _verdict(thin, first, tol)
     tried = 1
-    first_polished = None
-    if consistent(best) and polish_scales:
-        # polishing can slide a fit off the surfaces it was judged on: judge the polished one
-        first_polished = best = _verdict(prep, polish(first), tol)
-    if not consistent(best):
+    accepted = None
+    if consistent(best):
+        # a consistent first fit is finished on all the points by plain trimmed PLICP, not by
+        # the weighted polish: replayed over a simulated exploration (5123 scans at 10 Hz) the
+        # polish turned 0.01 to 0.05 degrees per scan too far on average, trimmed PLICP 0.0015
+        full = _verdict(prep, _run(prep, first.ref_T_cur, options), tol)
+        iterations += full.result.iterations
+        if consistent(full):
+            accepted = full
+            if polish_scales:
+                # ... unless the polish leaves it: then the trimmed fit stopped short of the
+                # basin's bottom (a degree or centimetres off on the same surfaces), and the
+                # polished fit, judged again, replaces it. The probe runs on the thinned points
+                # for a few iterations: the jumps it looks for are far larger than thinning's
+                # effect, and it only asks whether the polish goes far.
+                probe = _run(thin, full.result.ref_T_cur, probe_options, polish_scales[0])
+                iterations += probe.iterations
+                moved = full.result.ref_T_cur.between(probe.ref_T_cur)
+                if math.hypot(moved.x, moved.y) > polish_jump_xy or abs(moved.theta) > polish_jump_theta:
+                    pv = _verdict(prep, polish(full.result), tol)
+                    accepted = pv if consistent(pv) else None
+                    best = pv
+    if accepted is None:
+        first_verdict = best
         for seed in _coarse_seeds(prep, guess, search_xy=search_xy, search_theta=search_theta,
                                   resolution=search_resolution, theta_step=search_theta_step,
                                   count=hypotheses):
@@ -967,12 +1001,12 @@ def match_scans(
             tried += 1
             if v.support > best.support or (consistent(v) and not consistent(best)):
                 best = v
-            if consistent(best):
+            if consistent(best) and (best is not first_verdict or tried > 2):
                 break
-    if best is not first_polished and polish_scales:
-        best = _verdict(prep, polish(best.result), tol)
-        if first_polished is not None and first_polished.support > best.support:
-            best = first_polished
+        if polish_scales:
+            best = _verdict(prep, polish(best.result), tol)
+    else:
+        best = accepted
     res = best.result
     ok = _good(res, min_close_fraction=min_close_fraction, max_rms=max_rms)
     return ScanMatchResult(
