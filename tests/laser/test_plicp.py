@@ -164,7 +164,7 @@ def test_free_space_check_flags_a_misaligned_fit_and_passes_the_true_one(intel_s
     P = _plicp_module()
     truth = Pose2(0.15, -0.05, math.radians(3.0))
     cur = recast(intel_scan, polyline_segments(intel_scan.points()), truth)
-    prep = P._Prepared(intel_scan, cur)
+    prep = P._Prepared(intel_scan, cur, P.DEFAULT_OPTIONS)
     ref_r, ref_valid = prep.ref[2], prep.ref[3]
 
     def violations(T):
@@ -312,3 +312,36 @@ def test_cauchy_weighted_step_ignores_a_gross_outlier():
         assert ok and kept == n
         errors[scale] = math.hypot(dtx + delta[0], dty + delta[1]) + abs(dth)
     assert errors[0.02] < 1e-3 and errors[0.02] < 0.1 * errors[0.0]
+
+
+def test_reference_smoothing_removes_the_rotation_bias_of_noisy_two_point_lines():
+    """URG-04LX scans with 1 cm range noise, the robot turning 3.4 degrees per scan in the lab:
+    lines through two raw neighbouring readings (beams a centimetre apart) tilt with the noise,
+    and PLICP fell short of the turn by 0.035 degrees per scan on average; smoothed, it does not."""
+    from dataclasses import replace
+
+    from seeknav.sim.scenario import load_scenario
+    from seeknav.sim.simulator import Simulation
+
+    sim = Simulation(load_scenario("lab-five-goals"), seed=0)
+    spec, mount = sim.robot.laser_spec, sim.robot.base_T_laser
+    rng = np.random.default_rng(0)
+    pose = load_scenario("lab-five-goals").robot.start
+    errors = {"smoothed": [], "raw": []}
+    raw = replace(PLICPOptions(), smoothing_beams=0)
+    for _ in range(60):
+        nxt = pose @ Pose2(0.0, 0.0, math.radians(3.44))
+        scans = []
+        for p in (pose, nxt):
+            r = sim.laser_ranges(p)
+            hit = np.isfinite(r)
+            r[hit] += rng.normal(0.0, 0.01, int(hit.sum()))
+            scans.append(spec.scan(r))
+        truth = (pose @ mount).between(nxt @ mount)
+        for name, opts in (("smoothed", PLICPOptions()), ("raw", raw)):
+            res = plicp(scans[0], scans[1], initial_guess=truth, options=opts)
+            errors[name].append(math.degrees(wrap_angle(res.ref_T_cur.theta - truth.theta)))
+        pose = nxt
+    assert abs(np.mean(errors["smoothed"])) < 0.012 < abs(np.mean(errors["raw"]))
+    with pytest.raises(ValueError):
+        PLICPOptions(smoothing_beams=-1)
