@@ -110,3 +110,20 @@ def test_attachment_layout() -> None:
     data = encode_attachment(5, 1_700_000_000_123, gid)
     assert len(data) == 33 and data[:8] == (5).to_bytes(8, "little") and data[16] == 16
     assert decode_attachment(data) == (5, 1_700_000_000_123, gid)
+
+
+def test_a_server_that_answers_too_late_is_unavailable_not_an_error() -> None:
+    # Zenoh ends such a query with its own "Timeout" error reply: that is no answer, and the
+    # caller (e.g. the mission waiting out a SLAM restart) must see NodeUnavailable
+    T = typestore().types
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with Context(ZenohSettings(listen=(endpoint,))) as a, Context(ZenohSettings(connect=(endpoint,))) as b:
+        def slow(req):
+            time.sleep(1.0)
+            return T["std_msgs/msg/String"](data="late")
+
+        a.node("server").service("/slow", "std_msgs/msg/String", "std_msgs/msg/String", slow)
+        client = b.node("caller").client("/slow", "std_msgs/msg/String", "std_msgs/msg/String")
+        assert b.wait_for("SS", "/slow", 10.0)
+        with pytest.raises(NodeUnavailable):
+            client.call(T["std_msgs/msg/String"](data="x"), timeout=0.4)

@@ -462,6 +462,9 @@ class Subscription:
             yield item
 
 
+_ZENOH_TIMEOUT = "Timeout"  # the error reply Zenoh itself gives a query that no queryable answered in time
+
+
 @dataclass(slots=True)
 class ServiceClient:
     """Calls one service (see :meth:`Node.client`)."""
@@ -495,10 +498,13 @@ class ServiceClient:
         # A query that no queryable matches ends at once with no reply; that happens while a
         # server's declaration is still on its way (a node just started or restarted), so the
         # call asks again until its time is up.
-        while (left := deadline - time.monotonic()) > 0:
-            for reply in self.node.context.session.get(self.key, payload=payload, timeout=left):
+        while (left := deadline - time.monotonic()) > 0.005:
+            for reply in self.node.context.session.get(self.key, payload=payload, timeout=max(left, 0.05)):
                 if reply.ok is not None:
                     return store.deserialize_cdr(bytes(reply.ok.payload.to_bytes()), self.reply_type)
-                raise SeeknavError(f"{self.name}: {bytes(reply.err.payload.to_bytes()).decode(errors='replace')}")
+                reason = bytes(reply.err.payload.to_bytes()).decode(errors="replace")
+                if reason == _ZENOH_TIMEOUT:  # Zenoh's own: a server was routed but did not answer in time
+                    continue
+                raise SeeknavError(f"{self.name}: {reason}")
             time.sleep(min(0.02, max(deadline - time.monotonic(), 0.0)))
         raise NodeUnavailable(f"{self.name}: no answer within {timeout:g} s (is its node running?)")
