@@ -121,26 +121,14 @@ def write_corrupted_log(name: str, path: Path, rng: np.random.Generator, max_sca
     for r, o in zip(recs, odo):
         lines.append(format_flaser(r.scan, r.logged_pose @ r.base_T_laser, o))
     write_text_atomic(path, "\n".join(lines) + "\n")
-    return ref, odo, _base_points(recs)
-
-
-def _base_points(recs) -> list[np.ndarray]:
-    return [r.base_T_laser.transform_points(r.scan.points()) for r in recs]
+    return ref, odo, [r.base_points() for r in recs]
 
 
 def _consistency(points: list[np.ndarray], poses: list[Pose2]) -> dict:
     """:func:`revisit_consistency` (with the module docstring's settings) and
     :func:`consecutive_consistency`, as a report row."""
-    def row(rc) -> dict:
-        def num(v: float) -> float | None:  # no revisit at all leaves NaN, which JSON cannot hold
-            return float(v) if math.isfinite(v) else None
-
-        return {"median_cm": num(100 * rc.distance_m.median), "mean_cm": num(100 * rc.distance_m.mean),
-                "within_3cm": num(rc.within_3cm), "matched_fraction": num(rc.matched_fraction),
-                "points": rc.points, "scans": rc.scans}
-
-    return {**row(revisit_consistency(points, poses, min_travel=10.0, radius=5.0, max_range=8.0)),
-            "consecutive": row(consecutive_consistency(points, poses, max_range=8.0))}
+    return {**revisit_consistency(points, poses, min_travel=10.0, radius=5.0, max_range=8.0).summary(),
+            "consecutive": consecutive_consistency(points, poses, max_range=8.0).summary()}
 
 
 def _errors(estimate, reference, seed: int) -> dict:
@@ -167,11 +155,11 @@ def _in_child(*args) -> tuple[dict, float]:
 
 
 def _run_method(log: Path, out: Path, method: str, ref: list[Pose2], seed: int,
-                points: list[np.ndarray]) -> tuple[dict, dict, float]:
+                points: list[np.ndarray]) -> tuple[dict, dict, float, list[Pose2]]:
     """One ``run_slam`` in its own process (so that its peak memory is its own): its report,
-    the errors of its trajectory and the process CPU time per scan of the whole call (reading,
+    the errors of its trajectory, the process CPU time per scan of the whole call (reading,
     SLAM and writing the outputs; less sensitive than the wall time to other work on a
-    shared machine)."""
+    shared machine) and the trajectory."""
     report, cpu = _in_child(log, out, method, seed)
     _, est = read_tum(out / "trajectory.tum")
     if len(est) != len(ref):
@@ -236,7 +224,7 @@ def run_mines(work: Path, max_scans: int | None) -> dict:
     _, est = read_tum(work / "mines" / "trajectory.tum")
     if len(est) != len(recs):
         raise RuntimeError(f"mines: {len(est)} poses for {len(recs)} scans")
-    points = _base_points(recs)
+    points = [r.base_points() for r in recs]
     return {"scans": report["scans"], "ms_per_scan": 1e3 * report["mean_s_per_scan"],
             "peak_memory_mb": report["peak_memory_mb"], "slam": report["slam"], "map_picture": "slam.mines.png",
             "revisits": {"odometry": _consistency(points, [r.odometry.odom_T_base for r in recs]),
@@ -297,7 +285,7 @@ def markdown(report: dict) -> str:
     def cell(c: dict | None) -> str:
         if c is None:
             return ""
-        return "no revisit" if c["median_cm"] is None else f"{c['median_cm']:.2f} cm / {100 * c['within_3cm']:.1f} %"
+        return "no revisit" if c["median_m"] is None else f"{100 * c['median_m']:.2f} cm / {100 * c['within_3cm']:.1f} %"
 
     for name, r in report["radish"].items():
         rows = (r.get("reference_revisits"), r["odometry"].get("revisits"), r["graph"].get("revisits"),

@@ -56,8 +56,12 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(exc.message, source=f"{args.estimate} vs {args.reference}", field=exc.field) from None
     result = errors.as_dict()
     if args.log is not None:
-        result["scan_consistency"] = {"estimate": _scan_consistency(args.log, est_t, est, args.max_dt, args.estimate),
-                                      "reference": _scan_consistency(args.log, ref_t, ref, args.max_dt, args.reference)}
+        from seeknav.io.laserlog import read_laser_records
+
+        _, records = read_laser_records(args.log)
+        result["scan_consistency"] = {
+            "estimate": _scan_consistency(records, args.log, est_t, est, args.max_dt, args.estimate),
+            "reference": _scan_consistency(records, args.log, ref_t, ref, args.max_dt, args.reference)}
     if args.json:
         print_json(result)
         return 0
@@ -79,29 +83,17 @@ def _cell(c: dict) -> str:
     return f"{100 * c['median_m']:.2f} cm median, {100 * c['within_3cm']:.1f} % within 3 cm"
 
 
-def _scan_consistency(log_path: Path, stamps, poses, max_dt: float, trajectory: Path) -> dict:
-    """Revisit and consecutive consistency of ``log_path``'s scans placed by one trajectory."""
-    import math
-
+def _scan_consistency(records, log_path: Path, stamps, poses, max_dt: float, trajectory: Path) -> dict:
+    """Revisit and consecutive consistency of the log's scans (``records``) placed by one trajectory."""
     from seeknav.errors import BadInput
-    from seeknav.io.laserlog import read_laser_records
     from seeknav.slam.metrics import associate, consecutive_consistency, revisit_consistency
 
-    _, records = read_laser_records(log_path)
     i_traj, i_scan = associate(stamps, [r.stamp for r in records], max_dt=max_dt)
     if len(i_traj) < 2:
         raise BadInput(f"only {len(i_traj)} poses match a scan of {log_path} by stamp (within {max_dt} s)",
                        source=trajectory, field="stamps")
     order = sorted(range(len(i_scan)), key=lambda k: i_scan[k])  # in the log's order
-    pts = [records[i_scan[k]].base_T_laser.transform_points(records[i_scan[k]].scan.points()) for k in order]
+    pts = [records[i_scan[k]].base_points() for k in order]
     placed = [poses[i_traj[k]] for k in order]
-
-    def row(rc) -> dict:
-        def num(v: float) -> float | None:
-            return float(v) if math.isfinite(v) else None
-
-        return {"median_m": num(rc.distance_m.median), "mean_m": num(rc.distance_m.mean),
-                "within_3cm": num(rc.within_3cm), "points": rc.points, "compared": rc.scans}
-
-    return {"scans": len(placed), "revisits": row(revisit_consistency(pts, placed)),
-            "consecutive": row(consecutive_consistency(pts, placed))}
+    return {"scans": len(placed), "revisits": revisit_consistency(pts, placed).summary(),
+            "consecutive": consecutive_consistency(pts, placed).summary()}

@@ -119,6 +119,10 @@ class LaserLogRecord:
     source: str
     line: int | None = None
 
+    def base_points(self) -> np.ndarray:
+        """The scan's valid readings as ``(N, 2)`` points in ``base_link``."""
+        return self.base_T_laser.transform_points(self.scan.points())
+
 
 def check_on_error(on_error: str) -> OnError:
     """Validate an ``on_error`` option."""

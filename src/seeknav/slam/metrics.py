@@ -217,8 +217,16 @@ class RevisitConsistency:
     points: int
     scans: int
 
-    def as_dict(self) -> dict:
-        return asdict(self)
+    def summary(self) -> dict:
+        """The figures a report shows, JSON-safe: median and mean distance (metres), the share
+        within 3 cm and the matched fraction (``None`` where nothing was compared), the points
+        measured and the scans compared."""
+        def num(v: float) -> float | None:
+            return float(v) if math.isfinite(v) else None
+
+        return {"median_m": num(self.distance_m.median), "mean_m": num(self.distance_m.mean),
+                "within_3cm": num(self.within_3cm), "matched_fraction": num(self.matched_fraction),
+                "points": self.points, "compared": self.scans}
 
 
 def revisit_consistency(
@@ -268,7 +276,7 @@ def revisit_consistency(
     xyt = _as_arrays(poses)
     n = len(xyt)
     travel = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(xyt[:, :2], axis=0).T)))) if n else np.zeros(0)
-    world = _placed(points, xyt, max_range)
+    world = _placed(points, poses, max_range)
     centres = cKDTree(xyt[:, :2]) if n else None
     distances, queried, scans = [], 0, 0
     for i in range(0, n, stride):
@@ -304,7 +312,7 @@ def consecutive_consistency(
         raise BadInput(f"{len(points)} scans but {len(poses)} poses", field="poses")
     if max_range <= 0 or max_distance <= 0:
         raise BadInput("max_range and max_distance must be > 0", field="consecutive_consistency")
-    world = _placed(points, _as_arrays(poses), max_range)
+    world = _placed(points, poses, max_range)
     distances, queried, pairs = [], 0, 0
     for prev, cur in zip(world[:-1], world[1:]):
         if len(prev) < 2 or len(cur) == 0:
@@ -315,14 +323,13 @@ def consecutive_consistency(
     return _consistency(distances, queried, pairs)
 
 
-def _placed(points: Sequence[ArrayLike], xyt: NDArray[np.float64], max_range: float) -> list[NDArray[np.float64]]:
+def _placed(points: Sequence[ArrayLike], poses: Sequence[Pose2], max_range: float) -> list[NDArray[np.float64]]:
     """Each scan's finite points within ``max_range`` of its frame, moved by its pose."""
     world = []
-    for p, (x, y, th) in zip(points, xyt):
+    for p, pose in zip(points, poses):
         q = np.asarray(p, dtype=float).reshape(-1, 2)
         q = q[np.all(np.isfinite(q), axis=1) & (np.hypot(q[:, 0], q[:, 1]) <= max_range)]
-        c, s = math.cos(th), math.sin(th)
-        world.append(q @ np.array([[c, s], [-s, c]]) + (x, y))
+        world.append(pose.transform_points(q))
     return world
 
 
