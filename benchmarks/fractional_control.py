@@ -90,17 +90,27 @@ PID has had that anti-windup from the start and the fractional controller had no
 delayed cells saturate most steps of both controllers, so part of the gap there is the anti-windup,
 not the orders.
 
+**What any controller can do** (added after the study; it changes no verdict): the walk,
+linearized about straight ahead, is a linear plant with Gaussian noise, and the mean square of
+the heading part is a quadratic cost, so the Kalman filter with finite-horizon LQR gains
+(:class:`seeknav.control.lqg.LQG`) is the best any causal controller can do with the same
+measurements (the separation principle). :func:`exact_rms` computes a controller's root mean
+square on that plant exactly, from impulse responses; PID and fractional gains are tuned on it
+from the same starts, and everything is checked on the real walk model, replayed on
+``--bound-seeds`` held-out seeds. It bounds how much better than the best PID *any* heading
+controller can be on this walk.
+
 Runtime: the nominal tuning is reused from the result file when it matches (``--retune`` forces
-it); the robust tuning is cached the same way. With the nominal tuning cached and the robust tuning
-run, the whole script takes about 8-9 minutes on 2 cores (robust tuning about 3-4 minutes, the 30-cell
-study about 4-5 minutes); from scratch add the nominal tuning (814 s in the recorded run).
+it); the robust tuning is cached the same way. With both tunings cached the whole script takes about
+6-7 minutes on 2 cores (the 30-cell study about 4 minutes, the LQG bound about 2); add the robust
+tuning (210 s in the recorded run) and, from scratch, the nominal tuning (814 s).
 
 Writes ``benchmarks/results/fractional_control.json`` and ``.md``; prints the Markdown table.
 
 Usage::
 
     .venv/bin/python benchmarks/fractional_control.py [--tune-seeds 200] [--eval-seeds 500] [--starts 8]
-        [--maxfev 600] [--jobs 2] [--retune] [--no-robust-tuning]
+        [--maxfev 600] [--jobs 2] [--bound-seeds 4000] [--retune] [--no-robust-tuning]
 """
 
 from __future__ import annotations
@@ -127,6 +137,7 @@ from common import RESULTS_DIR, machine, write_result  # noqa: E402
 from seeknav.control import Controller  # noqa: E402
 from seeknav.control.fractional import FractionalPID  # noqa: E402
 from seeknav.control.heading import HeadingHold  # noqa: E402
+from seeknav.control.lqg import LQG  # noqa: E402
 from seeknav.control.pid import PID  # noqa: E402
 from seeknav.geometry import Pose2  # noqa: E402
 from seeknav.io.atomic import write_text_atomic  # noqa: E402
@@ -485,6 +496,158 @@ def fmt(params: dict | None) -> str:
     return "-" if params is None else ", ".join(f"{k}={v:.3g}" for k, v in params.items())
 
 
+# --- what any controller can do: the LQG bound on the linearized walk (added after the study) ---
+
+LIN_STEPS = round(DISTANCE / WALK.max_step_x)  # 50 steps of 6 cm
+DRIFT_PER_STEP = math.radians(WALK.drift_deg_per_m) * WALK.max_step_x
+IMPULSE = 1e-4  # rad: small enough that no controller here saturates on it
+
+
+def _linear_walk(controller: Controller | None, w: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The walk linearized about straight ahead: ``theta += turn + drift + w`` per step, the heading
+    measured as ``theta + v``; returns the heading before every step, ``(LIN_STEPS,)``."""
+    hold = None if controller is None else HeadingHold(controller, reference=0.0)
+    th = 0.0
+    out = np.empty(LIN_STEPS)
+    for k in range(LIN_STEPS):
+        out[k] = th
+        u = 0.0 if hold is None else hold.update(th + v[k])
+        th += u * DT + DRIFT_PER_STEP + w[k]
+    return out
+
+
+def exact_rms(make: Factory) -> float:
+    """Root mean square of the heading part on the linearized walk, exactly, for an affine controller.
+
+    The heading part is ``sum_k x_k theta_k`` over the steps, with the step length ``x_k`` the nominal
+    6 cm plus its own noise (sigma 4 mm, which no sensor sees). The headings are affine in the 2 x 50
+    Gaussian noises (every step's heading noise and every heading measurement's), so the mean square
+    is exact: ``E[y^2] = x^2 E[(sum theta_k)^2] + sigma_x^2 sum E[theta_k^2]``, each expectation the
+    drift's response squared plus the noise variances times the squared responses to unit impulses.
+    No sampling error, so controllers can be compared to a fraction of a per cent."""
+    zero = np.zeros(LIN_STEPS)
+    base = _linear_walk(make(), zero, zero)
+    responses = [base]
+    for k in range(LIN_STEPS):
+        e = zero.copy()
+        e[k] = IMPULSE
+        responses.append(WALK.step_noise[2] * (_linear_walk(make(), e, zero) - base) / IMPULSE)
+        responses.append(HEADING_SIGMA * (_linear_walk(make(), zero, e) - base) / IMPULSE)
+    r = np.array(responses)  # (1 + 2 n, steps): the mean, then one standard deviation of each noise
+    mean_square = WALK.max_step_x**2 * float(np.sum(r.sum(axis=1) ** 2)) + WALK.step_noise[0] ** 2 * float(np.sum(r**2))
+    return math.sqrt(mean_square)
+
+
+def walk_lqg(steps: int = LIN_STEPS, *, drift_known: bool) -> Factory:
+    """The LQG of the walk: state (heading, lateral deviation, drift per step); the cost is the final
+    lateral deviation squared plus the step-length variance times every heading squared (the
+    deviation the step-length noise makes of a heading); the drift either known exactly or with a
+    prior N(0, drift^2)."""
+    step = WALK.max_step_x
+    return lambda: LQG(A=[[1.0, 0.0, 1.0], [step, 1.0, 0.0], [0.0, 0.0, 1.0]], B=[[DT], [0.0], [0.0]], C=[[1.0, 0.0, 0.0]],
+                       W=np.diag([WALK.step_noise[2] ** 2, 0.0, 0.0]), V=HEADING_SIGMA**2,
+                       Q=np.diag([WALK.step_noise[0] ** 2, 0.0, 0.0]), R=1e-12, Qf=np.diag([0.0, 1.0, 0.0]),
+                       horizon=steps, x0=[0.0, 0.0, DRIFT_PER_STEP if drift_known else 0.0],
+                       P0=np.diag([0.0, 0.0, 0.0 if drift_known else DRIFT_PER_STEP**2]), output_limit=TURN_LIMIT)
+
+
+def exact_search(kind: str, start: dict, maxfev: int) -> dict:
+    """One bounded Nelder-Mead search of :func:`exact_rms` (a worker of the process pool)."""
+    bounds = PID_BOUNDS if kind == "pid" else FO_BOUNDS
+    names = list(bounds)
+    factory = pid if kind == "pid" else fo
+    res = minimize(lambda p: exact_rms(factory(**dict(zip(names, map(float, p))))),
+                   np.array([start[n] for n in names]), method="Nelder-Mead", bounds=[bounds[n] for n in names],
+                   options={"maxfev": maxfev, "xatol": 1e-4, "fatol": 1e-9})
+    return {"start": {n: float(start[n]) for n in names}, "best": dict(zip(names, map(float, res.x))),
+            "rms_m": float(res.fun), "evaluations": int(res.nfev)}
+
+
+def optimality_bound(args: argparse.Namespace, seeds: list[int], points: list[dict], nominal: dict) -> tuple[dict, list[str]]:
+    """How far the PID and the fractional controller are from the best any controller can do."""
+    start = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        pid_runs = list(pool.map(exact_search, ["pid"] * len(points), points, [args.maxfev] * len(points)))
+        best_pid = min(pid_runs, key=lambda r: r["rms_m"])
+        # the fractional search gets the same starts and one more: the best PID itself (lambda = mu = 1)
+        fo_points = [*points, {**best_pid["best"], "lam": 1.0, "mu": 1.0}]
+        fo_runs = list(pool.map(exact_search, ["fo"] * len(fo_points), fo_points, [args.maxfev] * len(fo_points)))
+    best_fo = min(fo_runs, key=lambda r: r["rms_m"])
+    tuning_s = time.perf_counter() - start
+    ctrl: dict[str, tuple[Factory, dict | None]] = {
+        "best integer PID (tuned on seeds, the table above)": (pid(**nominal["pid"]["params"]), nominal["pid"]["params"]),
+        "fractional (tuned on seeds, the table above)": (fo(**nominal["fo"]["params"]), nominal["fo"]["params"]),
+        "best integer PID (exact objective)": (pid(**best_pid["best"]), best_pid["best"]),
+        "best fractional (exact objective)": (fo(**best_fo["best"]), best_fo["best"]),
+        "LQG, drift unknown (prior N(0, drift^2))": (walk_lqg(drift_known=False), None),
+        "LQG, drift known": (walk_lqg(drift_known=True), None),
+    }
+    rms = {name: exact_rms(make) for name, (make, _) in ctrl.items()}
+    bound = rms["LQG, drift known"]
+    # the same controllers on the real walk model, replayed (exact to 1e-13 m) on more held-out seeds
+    # than the table above, as the differences are small; the LQG is told each walk's number of
+    # steps (50 or 51: the walk ends when the odometry has measured 3 m)
+    start = time.perf_counter()
+    tapes = [record(s) for s in seeds]
+    lqg_drift_known = {"LQG, drift unknown (prior N(0, drift^2))": False, "LQG, drift known": True}
+    real = {name: [replay(walk_lqg(len(t.steps), drift_known=lqg_drift_known[name]) if name in lqg_drift_known else make, t)
+                   for t in tapes] for name, (make, _) in ctrl.items()}
+    replay_s = time.perf_counter() - start
+    rows = {}
+    for name in ctrl:
+        h = np.array([w.heading_part for w in real[name]])
+        rows[name] = {"params": ctrl[name][1], "exact_rms_m": rms[name], "exact_rms_over_bound": rms[name] / bound,
+                      "walk_model_rms_m": float(np.sqrt(np.mean(h**2))), "walk_model_median_m": float(np.median(np.abs(h))),
+                      "walk_model_saturated_steps": int(sum(w.saturated for w in real[name]))}
+    hf = np.abs([w.heading_part for w in real["best fractional (exact objective)"]])
+    hp = np.abs([w.heading_part for w in real["best integer PID (exact objective)"]])
+    pid_rms, fo_rms = rms["best integer PID (exact objective)"], rms["best fractional (exact objective)"]
+    out = {
+        "model": "the walk linearized about straight ahead, 50 steps, the drift, heading noise and step-length noise "
+                 "of the walk model, the heading sensor's noise; exact mean square from impulse responses",
+        "tuning": {"method": "scipy.optimize.minimize Nelder-Mead with bounds, the same starts as the tuning above "
+                             "(and for the fractional controller one more, at the best PID with lambda = mu = 1)",
+                   "pid": {"params": best_pid["best"], "rms_m": pid_rms, "starts": pid_runs},
+                   "fo": {"params": best_fo["best"], "rms_m": fo_rms, "starts": fo_runs}, "seconds": tuning_s},
+        "rows": rows,
+        "best_fo_over_best_pid_exact": fo_rms / pid_rms,
+        "headroom_of_any_controller_over_best_pid": 1.0 - bound / pid_rms,
+        "share_of_headroom_the_fractional_orders_take": (pid_rms - fo_rms) / (pid_rms - bound),
+        "walk_model_fo_over_pid_rms": float(np.sqrt(np.mean(hf**2)) / np.sqrt(np.mean(hp**2))),
+        "walk_model_wilcoxon_p_fo_smaller": _p(hf, hp, "less"),
+        "walk_model_wilcoxon_p_fo_larger": _p(hf, hp, "greater"),
+        "walk_model_seeds": [seeds[0], seeds[-1]],
+        "walk_model_seconds": replay_s,
+    }
+    md = ["", "## What any controller can do: the LQG bound (added after the study)", "",
+          "The walk linearized about straight ahead (50 steps; the heading part is `sum_k x_k heading_k`, the step length "
+          "`x_k` 6 cm with 4 mm of noise; `heading += turn + drift + noise`; the heading measured with its noise) is linear "
+          "with Gaussian noise, and the step-length noise is independent of everything a controller can see, so the mean "
+          "square of the heading part is a quadratic cost: the final lateral deviation squared plus (4 mm)^2 times every "
+          "heading squared. For such a plant the Kalman filter with finite-horizon LQR gains on that cost "
+          "(`seeknav.control.lqg.LQG`, state: heading, lateral deviation, drift) is the best any causal controller seeing "
+          "the same measurements can do, linear or not (the separation principle). Each controller's root-mean-square "
+          "heading part is computed *exactly* from its impulse responses (no seeds, so differences of a fraction of a per "
+          "cent are real), and PID and fractional gains are also tuned on that exact objective, from the same starts as "
+          f"above. The last column is the same controllers on the real walk model, replayed on {len(seeds)} held-out seeds "
+          f"({seeds[0]}-{seeds[-1]}; the LQG told each walk's number of steps).", "",
+          "| controller | parameters | exact rms, linearized walk | over the bound | walk model: rms / median |",
+          "|---|---|---|---|---|"]
+    for name, r in rows.items():
+        md.append(f"| {name} | {fmt(r['params'])} | {100 * r['exact_rms_m']:.4f} cm | "
+                  f"{100 * (r['exact_rms_over_bound'] - 1):+.2f} % | {100 * r['walk_model_rms_m']:.3f} / "
+                  f"{100 * r['walk_model_median_m']:.3f} cm |")
+    md += ["", f"No controller can be more than **{100 * out['headroom_of_any_controller_over_best_pid']:.2f} %** better "
+           f"(rms) than the best PID on this walk. The best fractional controller is "
+           f"{100 * (1 - out['best_fo_over_best_pid_exact']):.3f} % better than the best PID on the exact objective "
+           f"(it contains the PID, so it cannot be worse), "
+           f"{100 * out['share_of_headroom_the_fractional_orders_take']:.0f} % of that headroom; on the walk model the "
+           f"two differ by a ratio of {out['walk_model_fo_over_pid_rms']:.4f} (rms; paired Wilcoxon p = "
+           f"{out['walk_model_wilcoxon_p_fo_smaller']:.2g} fractional smaller / {out['walk_model_wilcoxon_p_fo_larger']:.2g} "
+           f"larger). Exact tuning: {tuning_s:.0f} s in {args.jobs} processes; walks: {replay_s:.0f} s."]
+    return out, md
+
+
 def robustness_study(args: argparse.Namespace, tune_seeds: list[int], held_out: list[int], points: list[dict],
                      walk_desc: dict, tuning_config: dict, nominal: dict, nominal_walks: dict) -> tuple[dict, list[str]]:
     """The pre-registered plant-mismatch study (see the module docstring): its result and Markdown."""
@@ -657,6 +820,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the tuning starts and the bootstrap")
     parser.add_argument("--jobs", type=int, default=2, help="processes for the tuning starts and the study")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--bound-seeds", type=int, default=4000,
+                        help="held-out seeds of the walk-model check of the LQG bound")
     parser.add_argument("--retune", action="store_true",
                         help="tune again even when the result file holds the same tuning (cached)")
     parser.add_argument("--no-robust-tuning", action="store_true",
@@ -727,6 +892,8 @@ def main(argv: list[str] | None = None) -> int:
                "no significant difference between the fractional controller and the PID")
     robustness, robustness_md = robustness_study(args, tune_seeds, held_out, points, walk_desc, tuning_config,
                                                  {"pid": pid_tuning, "fo": fo_tuning}, walks)
+    bound_seeds = list(range(20_000, 20_000 + args.bound_seeds))
+    bound, bound_md = optimality_bound(args, bound_seeds, points, {"pid": pid_tuning, "fo": fo_tuning})
     result = {
         "benchmark": "fractional_control",
         "walk": walk_desc,
@@ -751,6 +918,7 @@ def main(argv: list[str] | None = None) -> int:
                         "fo_beats_best_pid_under_plant_mismatch": robustness["target_fo_beats_best_pid_under_plant_mismatch"]},
         "robust_tuning": robustness.pop("robust_tuning"),
         "robustness": robustness,
+        "optimality_bound": bound,
         "total_s": time.perf_counter() - run_start,
         "machine": machine(),
     }
@@ -800,6 +968,7 @@ def main(argv: list[str] | None = None) -> int:
            if cache is not None else "")
         + f", evaluation {eval_s:.0f} s.",
         *robustness_md,
+        *bound_md,
         "",
         f"Whole script in this run: {result['total_s']:.0f} s.",
     ]

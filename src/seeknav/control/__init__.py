@@ -1,9 +1,10 @@
-"""Controllers: the fractional-order PI^lambda D^mu of the humanoid walk and an integer PID beside it.
+"""Controllers: the fractional-order PI^lambda D^mu of the humanoid walk, an integer PID beside it, and
+the LQG that bounds what any controller can do.
 
-Both are small stateful objects with the same two-call lifecycle, :class:`Controller`:
+All are small stateful objects with the same two-call lifecycle, :class:`Controller`:
 ``update(error) -> command`` once per control period, ``reset()`` to forget the past. Import the
 modules directly: :mod:`seeknav.control.fractional`, :mod:`seeknav.control.pid`,
-:mod:`seeknav.control.heading`.
+:mod:`seeknav.control.lqg`, :mod:`seeknav.control.heading`.
 """
 
 from __future__ import annotations
