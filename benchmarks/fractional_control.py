@@ -100,6 +100,25 @@ from the same starts, and everything is checked on the real walk model, replayed
 ``--bound-seeds`` held-out seeds. It bounds how much better than the best PID *any* heading
 controller can be on this walk.
 
+**Exact robustness study** (pre-registered: this paragraph was written, and committed, before any
+of its results were computed). The study above tunes on seeds, so its tuning is noisy and each
+controller can land in a different local optimum; this one removes both noises. While no command
+is clamped, a PID or a PI^lambda D^mu controller is a causal convolution of the error with its
+kernel (``PID.kernel``, ``FractionalPID.kernel``), so on the linearized walk of any cell of the
+grid above (turn gain, drift, extra delay) the closed loop is linear and the root mean square of
+the heading part is exact (:func:`kernel_rms`, a 50 x 50 linear solve; checked against the
+step-by-step :func:`exact_rms`). Both controllers are tuned by the same multi-start bounded
+Nelder-Mead (the 8 starts above; the fractional one also from the tuned PID, lambda = mu = 1) on
+two objectives: the largest exact rms over the 30 cells (**minimax**, primary) and the mean over
+the cells (secondary). For each cell the LQG that knows the cell's plant (state augmented with the
+pending command when delayed) gives the floor. *Decision rule*: the fractional controller is more
+robust than the PID iff its minimax worst-case exact rms is at least 5 % below the minimax PID's
+**and** on the real walk model (2000 held-out seeds per cell, replayed) its median heading part in
+its own worst cell is below the PID's in the PID's worst cell with a paired one-sided Wilcoxon
+p < 0.05; the PID is more robust in the mirror case; else **neither is meaningfully more robust**
+(a difference under 5 % of the worst case is below what matters for a walk). Saturated steps on
+the walk model are reported (a clamped command leaves the linear analysis).
+
 Runtime: the nominal tuning is reused from the result file when it matches (``--retune`` forces
 it); the robust tuning is cached the same way. With both tunings cached the whole script takes about
 6-7 minutes on 2 cores (the 30-cell study about 4 minutes, the LQG bound about 2); add the robust

@@ -97,3 +97,16 @@ def test_bad_options_are_bad_input(bad):
     kw = dict(kp=1.0, dt=0.1) | bad
     with pytest.raises(BadInput):
         FractionalPID(**kw)
+
+
+@pytest.mark.parametrize("memory", [None, 12])
+def test_the_kernel_is_the_impulse_response_of_update(memory):
+    """While unclamped both controllers are the causal convolution of the error with their kernel."""
+    rng = np.random.default_rng(4)
+    errors = rng.normal(size=90)
+    for c in (FractionalPID(kp=0.6, ki=1.3, kd=0.2, lam=1.3, mu=0.4, dt=0.4, memory=memory),
+              PID(kp=0.6, ki=1.3, kd=0.2, dt=0.4)):
+        out = [c.update(e) for e in errors]
+        np.testing.assert_allclose(out, np.convolve(errors, c.kernel(90))[:90], rtol=1e-9, atol=1e-12)
+    with pytest.raises(BadInput):
+        PID(kp=1.0, dt=0.4).kernel(-1)

@@ -178,6 +178,29 @@ class FractionalPID:
         integ[: self._capacity] = self._integrated
         self._history, self._integrated, self._capacity = hist, integ, cap
 
+    def kernel(self, n: int) -> NDArray[np.float64]:
+        """The first ``n`` samples of the controller's impulse response.
+
+        While the command is not clamped the controller is the causal convolution
+        ``u_k = sum_j kernel[j] e_{k-j}``; the kernel is ``kp`` at lag 0 plus the integral's and the
+        derivative's Grunwald-Letnikov weights, scaled, and 0 past ``memory``. Closed-loop analysis
+        uses it (``benchmarks/fractional_control.py``).
+
+        Examples
+        --------
+        >>> FractionalPID(kp=1.0, ki=0.5, kd=0.2, lam=1, mu=1, dt=0.5).kernel(4)
+        array([ 1.65, -0.15,  0.25,  0.25])
+        """
+        if n < 0:
+            raise BadInput(f"n must be >= 0, got {n}", field="n")
+        h = (self.ki * grunwald_letnikov_weights(-self.lam, n) * self.dt**self.lam
+             + self.kd * grunwald_letnikov_weights(self.mu, n) * self.dt ** (-self.mu))
+        if n:
+            h[0] += self.kp
+        if self.memory is not None:
+            h[self.memory:] = 0.0
+        return h
+
     def update(self, error: float) -> float:
         e = float(error)
         if not math.isfinite(e):

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from seeknav.errors import BadInput
 
 __all__ = ["PID"]
@@ -51,6 +53,24 @@ class PID:
     def reset(self) -> None:
         self._integral = 0.0
         self._previous = 0.0
+
+    def kernel(self, n: int) -> np.ndarray:
+        """The first ``n`` samples of the impulse response: ``u_k = sum_j kernel[j] e_{k-j}`` while
+        the command is not clamped (``kp + ki dt + kd / dt``, then ``ki dt - kd / dt``, then ``ki dt``).
+
+        Examples
+        --------
+        >>> PID(kp=1.0, ki=0.5, kd=0.2, dt=0.5).kernel(4)
+        array([ 1.65, -0.15,  0.25,  0.25])
+        """
+        if n < 0:
+            raise BadInput(f"n must be >= 0, got {n}", field="n")
+        h = np.full(n, self.ki * self.dt)
+        if n:
+            h[0] += self.kp + self.kd / self.dt
+        if n > 1:
+            h[1] -= self.kd / self.dt
+        return h
 
     def update(self, error: float) -> float:
         e = float(error)
