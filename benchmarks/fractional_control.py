@@ -121,10 +121,12 @@ the walk model are reported (a clamped command leaves the linear analysis).
 
 Runtime: the nominal tuning is reused from the result file when it matches (``--retune`` forces
 it); the robust tuning is cached the same way. With both tunings cached the whole script takes about
-6-7 minutes on 2 cores (the 30-cell study about 4 minutes, the LQG bound about 2); add the robust
-tuning (210 s in the recorded run) and, from scratch, the nominal tuning (814 s).
+9 minutes on 2 cores (the 30-cell study about 4 minutes, the LQG bound and the exact robustness
+study about 2.5 each); add the robust tuning (210 s in the recorded run) and, from scratch, the
+nominal tuning (814 s).
 
-Writes ``benchmarks/results/fractional_control.json`` and ``.md``; prints the Markdown table.
+Writes ``benchmarks/results/fractional_control.json``, ``.md`` and ``.png`` (the exact robustness
+study as a picture); prints the Markdown table.
 
 Usage::
 
@@ -518,56 +520,106 @@ def fmt(params: dict | None) -> str:
 # --- what any controller can do: the LQG bound on the linearized walk (added after the study) ---
 
 LIN_STEPS = round(DISTANCE / WALK.max_step_x)  # 50 steps of 6 cm
-DRIFT_PER_STEP = math.radians(WALK.drift_deg_per_m) * WALK.max_step_x
 IMPULSE = 1e-4  # rad: small enough that no controller here saturates on it
 
 
-def _linear_walk(controller: Controller | None, w: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The walk linearized about straight ahead: ``theta += turn + drift + w`` per step, the heading
-    measured as ``theta + v``; returns the heading before every step, ``(LIN_STEPS,)``."""
+def drift_per_step(plant: Plant) -> float:
+    return math.radians(plant.drift_deg_per_m) * WALK.max_step_x
+
+
+def _linear_walk(controller: Controller | None, w: np.ndarray, v: np.ndarray, plant: Plant = NOMINAL) -> np.ndarray:
+    """The walk linearized about straight ahead: ``theta += gain * turn + drift + w`` per step (the
+    turn commanded ``plant.delay`` steps before), the heading measured as ``theta + v``; returns the
+    heading before every step, ``(LIN_STEPS,)``."""
     hold = None if controller is None else HeadingHold(controller, reference=0.0)
-    th = 0.0
+    pending = deque([0.0] * plant.delay)
+    th, drift = 0.0, drift_per_step(plant)
     out = np.empty(LIN_STEPS)
     for k in range(LIN_STEPS):
         out[k] = th
         u = 0.0 if hold is None else hold.update(th + v[k])
-        th += u * DT + DRIFT_PER_STEP + w[k]
+        if plant.delay:
+            pending.append(u)
+            u = pending.popleft()
+        th += plant.turn_gain * u * DT + drift + w[k]
     return out
 
 
-def exact_rms(make: Factory) -> float:
+def _heading_part_rms(mean: np.ndarray, noise: np.ndarray) -> float:
+    """Exact rms of ``sum_k x_k theta_k`` from the headings' mean ``(steps,)`` and their response to one
+    standard deviation of every noise ``(noises, steps)``: ``E[y^2] = x^2 E[(sum theta)^2] +
+    sigma_x^2 sum E[theta^2]``, the step-length noise ``sigma_x`` being independent of the headings."""
+    x, sx = WALK.max_step_x, WALK.step_noise[0]
+    whole = mean.sum() ** 2 + float(np.sum(noise.sum(axis=1) ** 2))
+    each = float(mean @ mean) + float(np.sum(noise**2))
+    return math.sqrt(x**2 * whole + sx**2 * each)
+
+
+def exact_rms(make: Factory, plant: Plant = NOMINAL) -> float:
     """Root mean square of the heading part on the linearized walk, exactly, for an affine controller.
 
     The heading part is ``sum_k x_k theta_k`` over the steps, with the step length ``x_k`` the nominal
     6 cm plus its own noise (sigma 4 mm, which no sensor sees). The headings are affine in the 2 x 50
     Gaussian noises (every step's heading noise and every heading measurement's), so the mean square
-    is exact: ``E[y^2] = x^2 E[(sum theta_k)^2] + sigma_x^2 sum E[theta_k^2]``, each expectation the
-    drift's response squared plus the noise variances times the squared responses to unit impulses.
-    No sampling error, so controllers can be compared to a fraction of a per cent."""
+    is exact: the drift's response squared plus the noise variances times the squared responses to
+    unit impulses (:func:`_heading_part_rms`). No sampling error, so controllers can be compared to a
+    fraction of a per cent. Step by step, so it takes any controller (the LQG too)."""
     zero = np.zeros(LIN_STEPS)
-    base = _linear_walk(make(), zero, zero)
-    responses = [base]
+    base = _linear_walk(make(), zero, zero, plant)
+    responses = []
     for k in range(LIN_STEPS):
         e = zero.copy()
         e[k] = IMPULSE
-        responses.append(WALK.step_noise[2] * (_linear_walk(make(), e, zero) - base) / IMPULSE)
-        responses.append(HEADING_SIGMA * (_linear_walk(make(), zero, e) - base) / IMPULSE)
-    r = np.array(responses)  # (1 + 2 n, steps): the mean, then one standard deviation of each noise
-    mean_square = WALK.max_step_x**2 * float(np.sum(r.sum(axis=1) ** 2)) + WALK.step_noise[0] ** 2 * float(np.sum(r**2))
-    return math.sqrt(mean_square)
+        responses.append(WALK.step_noise[2] * (_linear_walk(make(), e, zero, plant) - base) / IMPULSE)
+        responses.append(HEADING_SIGMA * (_linear_walk(make(), zero, e, plant) - base) / IMPULSE)
+    return _heading_part_rms(base, np.array(responses))
 
 
-def walk_lqg(steps: int = LIN_STEPS, *, drift_known: bool) -> Factory:
-    """The LQG of the walk: state (heading, lateral deviation, drift per step); the cost is the final
-    lateral deviation squared plus the step-length variance times every heading squared (the
-    deviation the step-length noise makes of a heading); the drift either known exactly or with a
-    prior N(0, drift^2)."""
-    step = WALK.max_step_x
-    return lambda: LQG(A=[[1.0, 0.0, 1.0], [step, 1.0, 0.0], [0.0, 0.0, 1.0]], B=[[DT], [0.0], [0.0]], C=[[1.0, 0.0, 0.0]],
-                       W=np.diag([WALK.step_noise[2] ** 2, 0.0, 0.0]), V=HEADING_SIGMA**2,
-                       Q=np.diag([WALK.step_noise[0] ** 2, 0.0, 0.0]), R=1e-12, Qf=np.diag([0.0, 1.0, 0.0]),
-                       horizon=steps, x0=[0.0, 0.0, DRIFT_PER_STEP if drift_known else 0.0],
-                       P0=np.diag([0.0, 0.0, 0.0 if drift_known else DRIFT_PER_STEP**2]), output_limit=TURN_LIMIT)
+def kernel_rms(kernel: np.ndarray, plant: Plant = NOMINAL) -> float:
+    """:func:`exact_rms` of a linear time-invariant controller from its kernel, in one linear solve.
+
+    With ``S`` the strictly lower triangular matrix of ones (``theta_k`` sums the increments before
+    step ``k``), ``Z`` the delay shift and ``H`` the kernel's lower triangular Toeplitz matrix, the
+    command is ``u = -H (theta + v)`` and ``theta = S (drift + w + c Z u)`` with ``c = gain * dt``,
+    so ``(I + c S Z H) theta = S (drift + w) - c S Z H v``."""
+    n = LIN_STEPS
+    h = np.asarray(kernel, dtype=float)[:n]
+    idx = np.subtract.outer(np.arange(n), np.arange(n))
+    H = np.where(idx >= 0, h[np.clip(idx, 0, n - 1)], 0.0)
+    S = np.tril(np.ones((n, n)), -1)
+    Z = np.eye(n, k=-plant.delay)
+    c = plant.turn_gain * DT
+    szh = c * (S @ Z @ H)
+    M = np.eye(n) + szh
+    aw = np.linalg.solve(M, S)  # headings per unit of each step's heading increment
+    av = -np.linalg.solve(M, szh)  # per unit of each measurement's noise
+    mean = aw @ np.full(n, drift_per_step(plant))
+    noise = np.vstack([WALK.step_noise[2] * aw.T, HEADING_SIGMA * av.T])
+    return _heading_part_rms(mean, noise)
+
+
+def walk_lqg(steps: int = LIN_STEPS, *, drift_known: bool, plant: Plant = NOMINAL) -> Factory:
+    """The LQG of the walk: state (heading, lateral deviation, drift per step, and with a delayed
+    plant the command not yet applied); the cost is the final lateral deviation squared plus the
+    step-length variance times every heading squared (the deviation the step-length noise makes of a
+    heading); the drift either known exactly or with a prior N(0, drift^2)."""
+    x, c, d = WALK.max_step_x, plant.turn_gain * DT, drift_per_step(plant)
+    if plant.delay == 0:
+        A, B = [[1.0, 0.0, 1.0], [x, 1.0, 0.0], [0.0, 0.0, 1.0]], [[c], [0.0], [0.0]]
+    elif plant.delay == 1:
+        A = [[1.0, 0.0, 1.0, c], [x, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+        B = [[0.0], [0.0], [0.0], [1.0]]
+    else:
+        raise ValueError(f"walk_lqg models a delay of 0 or 1 step, not {plant.delay}")
+    n = len(A)
+
+    def diag(*head: float) -> np.ndarray:
+        return np.diag([*head, *[0.0] * (n - len(head))])
+
+    return lambda: LQG(A=A, B=B, C=[[1.0, *[0.0] * (n - 1)]], W=diag(WALK.step_noise[2] ** 2), V=HEADING_SIGMA**2,
+                       Q=diag(WALK.step_noise[0] ** 2), R=1e-12, Qf=diag(0.0, 1.0), horizon=steps,
+                       x0=[0.0, 0.0, d if drift_known else 0.0, *[0.0] * (n - 3)],
+                       P0=diag(0.0, 0.0, 0.0 if drift_known else d**2), output_limit=TURN_LIMIT)
 
 
 def exact_search(kind: str, start: dict, maxfev: int) -> dict:
@@ -665,6 +717,184 @@ def optimality_bound(args: argparse.Namespace, seeds: list[int], points: list[di
            f"{out['walk_model_wilcoxon_p_fo_smaller']:.2g} fractional smaller / {out['walk_model_wilcoxon_p_fo_larger']:.2g} "
            f"larger). Exact tuning: {tuning_s:.0f} s in {args.jobs} processes; walks: {replay_s:.0f} s."]
     return out, md
+
+
+# --- the exact robustness study (pre-registered in the module docstring) ---
+
+EXACT_MAXFEV = 1500  # per start: the minimax objective is not smooth, so allow more than the seed tuning
+ROBUST_MARGIN = 0.05  # the fractional worst case must be this much lower (or higher) to count
+ROBUST_SEEDS = 2000  # held-out walk-model seeds per cell
+ROBUST_FIRST_SEED = 40_000
+
+
+def _kernel(kind: str, params: dict) -> np.ndarray:
+    make = PID(dt=DT, **params) if kind == "pid" else FractionalPID(dt=DT, **params)
+    return make.kernel(LIN_STEPS)
+
+
+def grid_rms(kind: str, params: dict, grid: list[Plant]) -> np.ndarray:
+    """Exact rms of the heading part in every cell (inf where the closed loop blows up)."""
+    h = _kernel(kind, params)
+    with np.errstate(all="ignore"):
+        out = np.array([kernel_rms(h, q) for q in grid])
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def robust_search(kind: str, objective: str, start: dict, maxfev: int) -> dict:
+    """One bounded Nelder-Mead search of the minimax (or mean) exact rms over the grid."""
+    bounds = PID_BOUNDS if kind == "pid" else FO_BOUNDS
+    names = list(bounds)
+    grid = study_grid()
+
+    def f(p: np.ndarray) -> float:
+        r = grid_rms(kind, dict(zip(names, map(float, p))), grid)
+        value = float(r.max() if objective == "minimax" else r.mean())
+        return value if math.isfinite(value) else 1e9
+
+    res = minimize(f, np.array([start[n] for n in names]), method="Nelder-Mead", bounds=[bounds[n] for n in names],
+                   options={"maxfev": maxfev, "xatol": 1e-4, "fatol": 1e-9})
+    return {"start": {n: float(start[n]) for n in names}, "best": dict(zip(names, map(float, res.x))),
+            "value_m": float(res.fun), "evaluations": int(res.nfev)}
+
+
+_TAPES: dict[tuple[float, int, int], list[Tape]] = {}
+
+
+def _drift_tapes(drift: float, first: int, count: int) -> list[Tape]:
+    """Tapes of held-out seeds at one drift rate, kept per process (turn gain and delay act in the replay)."""
+    key = (drift, first, count)
+    if key not in _TAPES:
+        _TAPES[key] = [record(s, Plant(1.0, drift, 0)) for s in range(first, first + count)]
+    return _TAPES[key]
+
+
+def robust_walks(kind: str, params: dict, plant: Plant, first: int, count: int) -> tuple[np.ndarray, int, int]:
+    """Heading parts of the replayed walks of one controller in one cell (a worker of the pool)."""
+    make = pid(**params) if kind == "pid" else fo(**params)
+    walks = [replay(make, dataclasses.replace(t, plant=plant)) for t in _drift_tapes(plant.drift_deg_per_m, first, count)]
+    return np.array([w.heading_part for w in walks]), sum(w.saturated for w in walks), sum(w.steps for w in walks)
+
+
+def exact_robustness(args: argparse.Namespace, points: list[dict]) -> tuple[dict, list[str]]:
+    """The pre-registered exact robustness study (module docstring): result and Markdown."""
+    grid = study_grid()
+    labels = [q.label() for q in grid]
+    start = time.perf_counter()
+    tuned: dict[str, dict] = {}
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for objective in ("minimax", "mean"):
+            pid_runs = list(pool.map(robust_search, ["pid"] * len(points), [objective] * len(points), points,
+                                     [EXACT_MAXFEV] * len(points)))
+            best_pid = min(pid_runs, key=lambda r: r["value_m"])
+            fo_points = [*points, {**best_pid["best"], "lam": 1.0, "mu": 1.0}]
+            fo_runs = list(pool.map(robust_search, ["fo"] * len(fo_points), [objective] * len(fo_points), fo_points,
+                                    [EXACT_MAXFEV] * len(fo_points)))
+            best_fo = min(fo_runs, key=lambda r: r["value_m"])
+            tuned[objective] = {"pid": {"params": best_pid["best"], "value_m": best_pid["value_m"], "starts": pid_runs},
+                                "fo": {"params": best_fo["best"], "value_m": best_fo["value_m"], "starts": fo_runs}}
+        tuning_s = time.perf_counter() - start
+        floor = np.array([exact_rms(walk_lqg(drift_known=True, plant=q), q) for q in grid])
+        # the minimax-tuned controllers on the real walk model, every cell, the same seeds in each
+        start = time.perf_counter()
+        tasks = [(kind, tuned["minimax"][kind]["params"], q) for kind in ("pid", "fo") for q in grid]
+        outs = list(pool.map(robust_walks, *zip(*tasks), [ROBUST_FIRST_SEED] * len(tasks), [ROBUST_SEEDS] * len(tasks)))
+        walks_s = time.perf_counter() - start
+    heading = {kind: np.abs(np.stack([o[0] for (k, _, _), o in zip(tasks, outs) if k == kind])) for kind in ("pid", "fo")}
+    saturated = {kind: sum(o[1] for (k, _, _), o in zip(tasks, outs) if k == kind) /
+                 sum(o[2] for (k, _, _), o in zip(tasks, outs) if k == kind) for kind in ("pid", "fo")}
+    exact = {obj: {kind: grid_rms(kind, tuned[obj][kind]["params"], grid) for kind in ("pid", "fo")} for obj in tuned}
+    # the one-solve closed loop against the step-by-step impulse responses, on a few cells
+    check = [grid[i] for i in (0, 7, 19, 29)]
+    kernel_check = max(abs(kernel_rms(_kernel(kind, tuned["minimax"][kind]["params"]), q)
+                           / exact_rms((pid if kind == "pid" else fo)(**tuned["minimax"][kind]["params"]), q) - 1.0)
+                       for kind in ("pid", "fo") for q in check)
+    ep, ef = exact["minimax"]["pid"], exact["minimax"]["fo"]
+    wp, wf = int(np.argmax(ep)), int(np.argmax(ef))
+    ratio = float(ef[wf] / ep[wp])
+    med_p, med_f = float(np.median(heading["pid"][wp])), float(np.median(heading["fo"][wf]))
+    p_less = _p(heading["fo"][wf], heading["pid"][wp], "less")
+    p_greater = _p(heading["fo"][wf], heading["pid"][wp], "greater")
+    verdict = ("the fractional controller is more robust" if ratio <= 1 - ROBUST_MARGIN and med_f < med_p and p_less < 0.05
+               else "the PID is more robust" if ratio >= 1 + ROBUST_MARGIN and med_f > med_p and p_greater < 0.05
+               else "neither is meaningfully more robust")
+    cells = [{"label": labels[i], "lqg_floor_rms_m": float(floor[i]),
+              "minimax_pid_exact_rms_m": float(ep[i]), "minimax_fo_exact_rms_m": float(ef[i]),
+              "mean_pid_exact_rms_m": float(exact["mean"]["pid"][i]), "mean_fo_exact_rms_m": float(exact["mean"]["fo"][i]),
+              "walk_pid_median_m": float(np.median(heading["pid"][i])), "walk_fo_median_m": float(np.median(heading["fo"][i])),
+              "walk_pid_rms_m": float(np.sqrt(np.mean(heading["pid"][i] ** 2))),
+              "walk_fo_rms_m": float(np.sqrt(np.mean(heading["fo"][i] ** 2)))} for i in range(len(grid))]
+    out = {
+        "pre_registered": True, "grid_cells": len(grid), "maxfev_per_start": EXACT_MAXFEV, "margin": ROBUST_MARGIN,
+        "walk_model_seeds": [ROBUST_FIRST_SEED, ROBUST_FIRST_SEED + ROBUST_SEEDS - 1],
+        "tuned": tuned, "cells": cells,
+        "minimax": {"pid_worst_cell": labels[wp], "fo_worst_cell": labels[wf], "pid_worst_exact_rms_m": float(ep[wp]),
+                    "fo_worst_exact_rms_m": float(ef[wf]), "fo_over_pid_worst_exact": ratio,
+                    "lqg_floor_worst_m": float(floor.max()),
+                    "walk_pid_worst_cell_median_m": med_p, "walk_fo_worst_cell_median_m": med_f,
+                    "wilcoxon_p_fo_smaller": p_less, "wilcoxon_p_fo_larger": p_greater,
+                    "walk_saturated_step_fraction": saturated},
+        "mean": {kind: {"mean_exact_rms_m": float(exact["mean"][kind].mean()), "worst_exact_rms_m": float(exact["mean"][kind].max())}
+                 for kind in ("pid", "fo")},
+        "verdict": verdict, "tuning_s": tuning_s, "walks_s": walks_s,
+        "kernel_rms_vs_exact_rms_max_relative_difference": kernel_check,
+    }
+    mm = out["mean"]
+    md = ["", "## Exact robustness (pre-registered)", "",
+          "Both controllers tuned on the exact rms of the linearized walk in the 30 cells of the grid above (no seeds), by "
+          f"the same multi-start bounded Nelder-Mead ({len(points)} starts, the fractional one also from the tuned PID; at "
+          f"most {EXACT_MAXFEV} evaluations per start): **minimax** (the largest cell, primary) and the mean over the cells. "
+          "The floor is the LQG that knows the cell's plant. Walk model: the minimax-tuned controllers replayed on "
+          f"{ROBUST_SEEDS} held-out seeds ({ROBUST_FIRST_SEED}-{ROBUST_FIRST_SEED + ROBUST_SEEDS - 1}) per cell. Decision rule "
+          f"(fixed before the results): the fractional controller is more robust iff its minimax worst case is at least "
+          f"{100 * ROBUST_MARGIN:g} % below the PID's and, on the walk model, its median heading part in its worst cell is "
+          "below the PID's in the PID's worst cell with a paired one-sided Wilcoxon p < 0.05 (the PID in the mirror case).",
+          "",
+          f"Minimax gains: PID {fmt(tuned['minimax']['pid']['params'])}; fractional {fmt(tuned['minimax']['fo']['params'])}. "
+          f"Mean-tuned: PID {fmt(tuned['mean']['pid']['params'])}; fractional {fmt(tuned['mean']['fo']['params'])}.", "",
+          "| cell | LQG floor | minimax PID / fractional, exact rms | walk model median, PID / fractional | "
+          "mean-tuned PID / fractional, exact rms |",
+          "|---|---|---|---|---|"]
+    for c in cells:
+        md.append(f"| {c['label']} | {100 * c['lqg_floor_rms_m']:.3f} cm | {100 * c['minimax_pid_exact_rms_m']:.3f} / "
+                  f"{100 * c['minimax_fo_exact_rms_m']:.3f} cm | {100 * c['walk_pid_median_m']:.3f} / "
+                  f"{100 * c['walk_fo_median_m']:.3f} cm | {100 * c['mean_pid_exact_rms_m']:.3f} / "
+                  f"{100 * c['mean_fo_exact_rms_m']:.3f} cm |")
+    m = out["minimax"]
+    md += ["", f"Minimax worst case, exact: fractional {100 * m['fo_worst_exact_rms_m']:.3f} cm ({m['fo_worst_cell']}) against "
+           f"PID {100 * m['pid_worst_exact_rms_m']:.3f} cm ({m['pid_worst_cell']}), ratio {ratio:.4f} (the LQG floor's worst "
+           f"cell: {100 * m['lqg_floor_worst_m']:.3f} cm). On the walk model, in those cells: median {100 * med_f:.3f} against "
+           f"{100 * med_p:.3f} cm, Wilcoxon p = {p_less:.2g} (fractional smaller) / {p_greater:.2g} (larger); saturated "
+           f"steps PID {100 * saturated['pid']:.2f} %, fractional {100 * saturated['fo']:.2f} %. Mean-tuned: mean over the "
+           f"cells PID {100 * mm['pid']['mean_exact_rms_m']:.3f} cm, fractional {100 * mm['fo']['mean_exact_rms_m']:.3f} cm "
+           f"(worst {100 * mm['pid']['worst_exact_rms_m']:.3f} / {100 * mm['fo']['worst_exact_rms_m']:.3f} cm). "
+           f"**Verdict: {verdict}.** Exact tuning {tuning_s:.0f} s, walks {walks_s:.0f} s, in {args.jobs} processes; the "
+           f"one-solve closed loop agrees with the step-by-step one to {kernel_check:.1e} (relative)."]
+    return out, md
+
+
+def plot_exact_robustness(result: dict, path: Path) -> None:
+    """The exact robustness study as a picture: every cell's rms for the minimax-tuned PID and
+    fractional controller, over the LQG floor."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = result["cells"]
+    x = np.arange(len(cells))
+    fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
+    for key, label, style in (("lqg_floor_rms_m", "LQG floor (knows the plant)", dict(color="0.6", ls="--")),
+                              ("minimax_pid_exact_rms_m", "minimax-tuned PID", dict(color="tab:blue", marker="o")),
+                              ("minimax_fo_exact_rms_m", "minimax-tuned PI^lambda D^mu", dict(color="tab:orange", marker="s"))):
+        ax.plot(x, [100 * c[key] for c in cells], label=label, ms=4, **style)
+    ax.set_xticks(x, [c["label"].replace(" deg/m", "").replace(", delay ", "\n") for c in cells], rotation=90, fontsize=6)
+    ax.axvline(len(cells) / 2 - 0.5, color="0.8", lw=0.8)
+    ax.set_ylabel("heading part of the lateral deviation, rms (cm)")
+    ax.set_title("Exact rms on the linearized walk in every plant of the grid (turn gain, drift, extra delay)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def robustness_study(args: argparse.Namespace, tune_seeds: list[int], held_out: list[int], points: list[dict],
@@ -913,6 +1143,7 @@ def main(argv: list[str] | None = None) -> int:
                                                  {"pid": pid_tuning, "fo": fo_tuning}, walks)
     bound_seeds = list(range(20_000, 20_000 + args.bound_seeds))
     bound, bound_md = optimality_bound(args, bound_seeds, points, {"pid": pid_tuning, "fo": fo_tuning})
+    exact_robust, exact_robust_md = exact_robustness(args, points)
     result = {
         "benchmark": "fractional_control",
         "walk": walk_desc,
@@ -931,13 +1162,18 @@ def main(argv: list[str] | None = None) -> int:
         "verdict_held_out_heading_part": verdict,
         "targets": {"fo_reduction_vs_no_control_min": 0.5,
                     "fo_beats_best_pid": "heading-part median ratio < 1 with its bootstrap 95 % CI below 1 "
-                                         "and a one-sided paired Wilcoxon p < 0.05"},
+                                         "and a one-sided paired Wilcoxon p < 0.05",
+                    "fo_beats_best_pid_robust_design_exact": "minimax-tuned worst-case exact rms over the 30 plants "
+                                                             "at least 5 % below the minimax-tuned PID's, and lower "
+                                                             "on the walk model (one-sided Wilcoxon p < 0.05)"},
         "targets_met": {"fo_reduction_vs_no_control": fo_row["lateral_median_reduction_vs_no_control"] >= 0.5,
                         "fo_beats_best_pid": bool(fo_beats),
-                        "fo_beats_best_pid_under_plant_mismatch": robustness["target_fo_beats_best_pid_under_plant_mismatch"]},
+                        "fo_beats_best_pid_under_plant_mismatch": robustness["target_fo_beats_best_pid_under_plant_mismatch"],
+                        "fo_beats_best_pid_robust_design_exact": exact_robust["verdict"] == "the fractional controller is more robust"},
         "robust_tuning": robustness.pop("robust_tuning"),
         "robustness": robustness,
         "optimality_bound": bound,
+        "exact_robustness": exact_robust,
         "total_s": time.perf_counter() - run_start,
         "machine": machine(),
     }
@@ -988,9 +1224,11 @@ def main(argv: list[str] | None = None) -> int:
         + f", evaluation {eval_s:.0f} s.",
         *robustness_md,
         *bound_md,
+        *exact_robust_md,
         "",
         f"Whole script in this run: {result['total_s']:.0f} s.",
     ]
+    plot_exact_robustness(exact_robust, args.out.with_suffix(".png"))
     md = "\n".join(lines) + "\n"
     write_text_atomic(args.out.with_suffix(".md"), md)
     print(md)
