@@ -121,8 +121,8 @@ the walk model are reported (a clamped command leaves the linear analysis).
 
 Runtime: the nominal tuning is reused from the result file when it matches (``--retune`` forces
 it); the robust tuning is cached the same way. With both tunings cached the whole script takes about
-9 minutes on 2 cores (the 30-cell study about 4 minutes, the LQG bound and the exact robustness
-study about 2.5 each); add the robust tuning (210 s in the recorded run) and, from scratch, the
+7 minutes on 2 cores (the 30-cell study about 3 minutes, the exact robustness study about 2.5, the
+LQG bound under 1); add the robust tuning (210 s in the recorded run) and, from scratch, the
 nominal tuning (814 s).
 
 Writes ``benchmarks/results/fractional_control.json``, ``.md`` and ``.png`` (the exact robustness
@@ -622,34 +622,66 @@ def walk_lqg(steps: int = LIN_STEPS, *, drift_known: bool, plant: Plant = NOMINA
                        P0=diag(0.0, 0.0, 0.0 if drift_known else d**2), output_limit=TURN_LIMIT)
 
 
-def exact_search(kind: str, start: dict, maxfev: int) -> dict:
-    """One bounded Nelder-Mead search of :func:`exact_rms` (a worker of the process pool)."""
+EXACT_MAXFEV = 1500  # per start: the minimax objective is not smooth, so allow more than the seed tuning
+
+
+def _kernel(kind: str, params: dict) -> np.ndarray:
+    make = PID(dt=DT, **params) if kind == "pid" else FractionalPID(dt=DT, **params)
+    return make.kernel(LIN_STEPS)
+
+
+def grid_rms(kind: str, params: dict, grid: list[Plant]) -> np.ndarray:
+    """Exact rms of the heading part in every cell (inf where the closed loop blows up)."""
+    h = _kernel(kind, params)
+    with np.errstate(all="ignore"):
+        out = np.array([kernel_rms(h, q) for q in grid])
+    return np.where(np.isfinite(out), out, np.inf)
+
+
+def exact_search(kind: str, objective: str, grid: list[Plant], start: dict, maxfev: int) -> dict:
+    """One bounded Nelder-Mead search of the largest (``minimax``) or the mean (``mean``) exact rms
+    over the cells of ``grid`` (a worker of the process pool)."""
     bounds = PID_BOUNDS if kind == "pid" else FO_BOUNDS
     names = list(bounds)
-    factory = pid if kind == "pid" else fo
-    res = minimize(lambda p: exact_rms(factory(**dict(zip(names, map(float, p))))),
-                   np.array([start[n] for n in names]), method="Nelder-Mead", bounds=[bounds[n] for n in names],
+
+    def f(p: np.ndarray) -> float:
+        r = grid_rms(kind, dict(zip(names, map(float, p))), grid)
+        value = float(r.max() if objective == "minimax" else r.mean())
+        return value if math.isfinite(value) else 1e9
+
+    res = minimize(f, np.array([start[n] for n in names]), method="Nelder-Mead", bounds=[bounds[n] for n in names],
                    options={"maxfev": maxfev, "xatol": 1e-4, "fatol": 1e-9})
     return {"start": {n: float(start[n]) for n in names}, "best": dict(zip(names, map(float, res.x))),
-            "rms_m": float(res.fun), "evaluations": int(res.nfev)}
+            "value_m": float(res.fun), "evaluations": int(res.nfev)}
+
+
+def exact_tune(pool: ProcessPoolExecutor, objective: str, grid: list[Plant], points: list[dict]) -> dict:
+    """Both controllers tuned on the exact objective from the same starts; the fractional one also
+    from the best PID itself (lambda = mu = 1), so it can only do as well or better."""
+    def runs(kind: str, starts: list[dict]) -> list[dict]:
+        n = len(starts)
+        return list(pool.map(exact_search, [kind] * n, [objective] * n, [grid] * n, starts, [EXACT_MAXFEV] * n))
+
+    pid_runs = runs("pid", points)
+    best_pid = min(pid_runs, key=lambda r: r["value_m"])
+    fo_runs = runs("fo", [*points, {**best_pid["best"], "lam": 1.0, "mu": 1.0}])
+    best_fo = min(fo_runs, key=lambda r: r["value_m"])
+    return {"pid": {"params": best_pid["best"], "value_m": best_pid["value_m"], "starts": pid_runs},
+            "fo": {"params": best_fo["best"], "value_m": best_fo["value_m"], "starts": fo_runs}}
 
 
 def optimality_bound(args: argparse.Namespace, seeds: list[int], points: list[dict], nominal: dict) -> tuple[dict, list[str]]:
     """How far the PID and the fractional controller are from the best any controller can do."""
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        pid_runs = list(pool.map(exact_search, ["pid"] * len(points), points, [args.maxfev] * len(points)))
-        best_pid = min(pid_runs, key=lambda r: r["rms_m"])
-        # the fractional search gets the same starts and one more: the best PID itself (lambda = mu = 1)
-        fo_points = [*points, {**best_pid["best"], "lam": 1.0, "mu": 1.0}]
-        fo_runs = list(pool.map(exact_search, ["fo"] * len(fo_points), fo_points, [args.maxfev] * len(fo_points)))
-    best_fo = min(fo_runs, key=lambda r: r["rms_m"])
+        tuned = exact_tune(pool, "minimax", [NOMINAL], points)
+    pid_params, fo_params = tuned["pid"]["params"], tuned["fo"]["params"]
     tuning_s = time.perf_counter() - start
     ctrl: dict[str, tuple[Factory, dict | None]] = {
         "best integer PID (tuned on seeds, the table above)": (pid(**nominal["pid"]["params"]), nominal["pid"]["params"]),
         "fractional (tuned on seeds, the table above)": (fo(**nominal["fo"]["params"]), nominal["fo"]["params"]),
-        "best integer PID (exact objective)": (pid(**best_pid["best"]), best_pid["best"]),
-        "best fractional (exact objective)": (fo(**best_fo["best"]), best_fo["best"]),
+        "best integer PID (exact objective)": (pid(**pid_params), pid_params),
+        "best fractional (exact objective)": (fo(**fo_params), fo_params),
         "LQG, drift unknown (prior N(0, drift^2))": (walk_lqg(drift_known=False), None),
         "LQG, drift known": (walk_lqg(drift_known=True), None),
     }
@@ -678,8 +710,7 @@ def optimality_bound(args: argparse.Namespace, seeds: list[int], points: list[di
                  "of the walk model, the heading sensor's noise; exact mean square from impulse responses",
         "tuning": {"method": "scipy.optimize.minimize Nelder-Mead with bounds, the same starts as the tuning above "
                              "(and for the fractional controller one more, at the best PID with lambda = mu = 1)",
-                   "pid": {"params": best_pid["best"], "rms_m": pid_rms, "starts": pid_runs},
-                   "fo": {"params": best_fo["best"], "rms_m": fo_rms, "starts": fo_runs}, "seconds": tuning_s},
+                   "pid": {**tuned["pid"], "rms_m": pid_rms}, "fo": {**tuned["fo"], "rms_m": fo_rms}, "seconds": tuning_s},
         "rows": rows,
         "best_fo_over_best_pid_exact": fo_rms / pid_rms,
         "headroom_of_any_controller_over_best_pid": 1.0 - bound / pid_rms,
@@ -721,40 +752,9 @@ def optimality_bound(args: argparse.Namespace, seeds: list[int], points: list[di
 
 # --- the exact robustness study (pre-registered in the module docstring) ---
 
-EXACT_MAXFEV = 1500  # per start: the minimax objective is not smooth, so allow more than the seed tuning
 ROBUST_MARGIN = 0.05  # the fractional worst case must be this much lower (or higher) to count
 ROBUST_SEEDS = 2000  # held-out walk-model seeds per cell
 ROBUST_FIRST_SEED = 40_000
-
-
-def _kernel(kind: str, params: dict) -> np.ndarray:
-    make = PID(dt=DT, **params) if kind == "pid" else FractionalPID(dt=DT, **params)
-    return make.kernel(LIN_STEPS)
-
-
-def grid_rms(kind: str, params: dict, grid: list[Plant]) -> np.ndarray:
-    """Exact rms of the heading part in every cell (inf where the closed loop blows up)."""
-    h = _kernel(kind, params)
-    with np.errstate(all="ignore"):
-        out = np.array([kernel_rms(h, q) for q in grid])
-    return np.where(np.isfinite(out), out, np.inf)
-
-
-def robust_search(kind: str, objective: str, start: dict, maxfev: int) -> dict:
-    """One bounded Nelder-Mead search of the minimax (or mean) exact rms over the grid."""
-    bounds = PID_BOUNDS if kind == "pid" else FO_BOUNDS
-    names = list(bounds)
-    grid = study_grid()
-
-    def f(p: np.ndarray) -> float:
-        r = grid_rms(kind, dict(zip(names, map(float, p))), grid)
-        value = float(r.max() if objective == "minimax" else r.mean())
-        return value if math.isfinite(value) else 1e9
-
-    res = minimize(f, np.array([start[n] for n in names]), method="Nelder-Mead", bounds=[bounds[n] for n in names],
-                   options={"maxfev": maxfev, "xatol": 1e-4, "fatol": 1e-9})
-    return {"start": {n: float(start[n]) for n in names}, "best": dict(zip(names, map(float, res.x))),
-            "value_m": float(res.fun), "evaluations": int(res.nfev)}
 
 
 _TAPES: dict[tuple[float, int, int], list[Tape]] = {}
@@ -783,15 +783,7 @@ def exact_robustness(args: argparse.Namespace, points: list[dict]) -> tuple[dict
     tuned: dict[str, dict] = {}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for objective in ("minimax", "mean"):
-            pid_runs = list(pool.map(robust_search, ["pid"] * len(points), [objective] * len(points), points,
-                                     [EXACT_MAXFEV] * len(points)))
-            best_pid = min(pid_runs, key=lambda r: r["value_m"])
-            fo_points = [*points, {**best_pid["best"], "lam": 1.0, "mu": 1.0}]
-            fo_runs = list(pool.map(robust_search, ["fo"] * len(fo_points), [objective] * len(fo_points), fo_points,
-                                    [EXACT_MAXFEV] * len(fo_points)))
-            best_fo = min(fo_runs, key=lambda r: r["value_m"])
-            tuned[objective] = {"pid": {"params": best_pid["best"], "value_m": best_pid["value_m"], "starts": pid_runs},
-                                "fo": {"params": best_fo["best"], "value_m": best_fo["value_m"], "starts": fo_runs}}
+            tuned[objective] = exact_tune(pool, objective, grid, points)
         tuning_s = time.perf_counter() - start
         floor = np.array([exact_rms(walk_lqg(drift_known=True, plant=q), q) for q in grid])
         # the minimax-tuned controllers on the real walk model, every cell, the same seeds in each

@@ -52,15 +52,14 @@ def _square(value: ArrayLike, name: str) -> NDArray[np.float64]:
     return m
 
 
-def _covariance(value: ArrayLike, name: str, n: int, *, definite: bool) -> NDArray[np.float64]:
+def _covariance(value: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
+    """An ``(n, n)`` symmetric positive semi-definite matrix (a covariance or a cost weight)."""
     m = _matrix(value, name, (n, n))
     if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12):
         raise BadInput("must be symmetric", field=name)
     low = float(np.linalg.eigvalsh(0.5 * (m + m.T)).min())
-    scale = max(1.0, float(np.abs(m).max()))
-    if (definite and low <= 0.0) or low < -1e-12 * scale:
-        raise BadInput(f"must be positive {'definite' if definite else 'semi-definite'} "
-                       f"(smallest eigenvalue {low:.3g})", field=name)
+    if low < -1e-12 * max(1.0, float(np.abs(m).max())):
+        raise BadInput(f"must be positive semi-definite (smallest eigenvalue {low:.3g})", field=name)
     return 0.5 * (m + m.T)
 
 
@@ -87,8 +86,8 @@ def lqr_gains(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: float, Qf: ArrayLike,
     a = _square(A, "A")
     n = a.shape[0]
     b = _matrix(B, "B", (n, 1))
-    q = _covariance(Q, "Q", n, definite=False)
-    qf = _covariance(Qf, "Qf", n, definite=False)
+    q = _covariance(Q, "Q", n)
+    qf = _covariance(Qf, "Qf", n)
     if not (math.isfinite(R) and R > 0):
         raise BadInput(f"must be finite and > 0, got {R}", field="R")
     if horizon < 1:
@@ -163,7 +162,7 @@ class LQG:
         n = self.A.shape[0]
         self.B = _matrix(B, "B", (n, 1))[:, 0]
         self.C = _matrix(C, "C", (1, n))[0]
-        self.W = _covariance(W, "W", n, definite=False)
+        self.W = _covariance(W, "W", n)
         if not (math.isfinite(V) and V > 0):
             raise BadInput(f"must be finite and > 0, got {V}", field="V")
         self.V = float(V)
@@ -172,7 +171,7 @@ class LQG:
         if x.shape != (n,) or not np.all(np.isfinite(x)):
             raise BadInput(f"must be {n} finite numbers, got {x0!r}", field="x0")
         self.x0 = x
-        self.P0 = _covariance(P0, "P0", n, definite=False)
+        self.P0 = _covariance(P0, "P0", n)
         if output_limit is not None and not output_limit > 0:
             raise BadInput(f"must be > 0, got {output_limit}", field="output_limit")
         self.output_limit = output_limit
