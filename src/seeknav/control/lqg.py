@@ -11,9 +11,10 @@ Kalman filter's estimate) is optimal among *all* causal controllers that see the
 linear or not: the separation principle (Astrom, *Introduction to Stochastic Control Theory*,
 Academic Press 1970, ch. 8; Bertsekas, *Dynamic Programming and Optimal Control* I, 4th ed., 5.2).
 
-seeknav uses it as the yardstick of the walk's heading controllers: on the simulator's walk model it
-is the best any heading controller can do, so a PID or a PI^lambda D^mu controller can be judged by how
-far it is from it (``benchmarks/fractional_control.py``).
+seeknav uses it as the yardstick of the walk's heading controllers: on the simulator's walk,
+linearized about straight ahead (where it is such a plant), it is the best any heading controller
+can do, so a PID or a PI^lambda D^mu controller can be judged by how far it is from it
+(``benchmarks/fractional_control.py``).
 
 :class:`LQG` has the :class:`~seeknav.control.Controller` lifecycle. Its input is the error
 ``reference - measurement`` of a single-output plant, as :class:`~seeknav.control.heading.HeadingHold`
