@@ -14,6 +14,7 @@ from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 from seeknav.io.atomic import write_text_atomic
 from seeknav.slam.posegraph import PoseGraph
+from seeknav.io.text import read_text
 
 __all__ = ["read_g2o", "write_g2o"]
 
@@ -41,10 +42,7 @@ def read_g2o(path: str | Path, *, initialize: bool = True) -> PoseGraph:
     """
     path = Path(path)
     graph = PoseGraph()
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read: {exc.__class__.__name__}", source=path) from None
+    text = read_text(path)
     for number, raw in enumerate(text.splitlines(), start=1):
         parts = raw.split()
         if not parts or parts[0].startswith("#"):

@@ -28,6 +28,7 @@ import numpy as np
 from seeknav.errors import BadInput
 from seeknav.io.atomic import write_text_atomic
 from seeknav.vision.features import Features
+from seeknav.io.text import read_text
 
 __all__ = ["MAGIC", "format_keypoints", "write_keypoints", "parse_keypoints", "read_keypoints"]
 
@@ -122,8 +123,5 @@ def parse_keypoints(text: str, *, source: str | Path | None = None) -> Features:
 def read_keypoints(path: str | Path) -> Features:
     """Read a keypoint text file written by :func:`write_keypoints`."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read: {exc.__class__.__name__}", source=p) from None
+    text = read_text(p)
     return parse_keypoints(text, source=p)

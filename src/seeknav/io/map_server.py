@@ -19,6 +19,7 @@ from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path, write_text_atomic
 from seeknav.io.images import decode_image
 from seeknav.slam.grid import OccupancyGrid
+from seeknav.io.text import read_text
 
 __all__ = ["write_map", "read_map", "map_image"]
 
@@ -70,10 +71,9 @@ def read_map(yaml_path: str | Path) -> OccupancyGrid:
         Naming the file and field for a missing or malformed field or an unreadable image.
     """
     yaml_path = Path(yaml_path)
+    text = read_text(yaml_path)
     try:
-        meta = yaml.safe_load(yaml_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read: {exc.__class__.__name__}", source=yaml_path) from None
+        meta = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise BadInput("not valid YAML", source=yaml_path, line=None if mark is None else mark.line + 1) from None

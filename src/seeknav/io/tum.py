@@ -11,6 +11,7 @@ import numpy as np
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 from seeknav.io.atomic import write_text_atomic
+from seeknav.io.text import read_text
 
 __all__ = ["write_tum", "read_tum", "format_tum"]
 
@@ -41,10 +42,7 @@ def read_tum(path: str | Path) -> tuple[np.ndarray, list[Pose2]]:
     """
     stamps: list[float] = []
     poses: list[Pose2] = []
-    try:
-        lines: Iterable[str] = Path(path).read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BadInput(f"cannot read: {exc.__class__.__name__}", source=path) from None
+    lines: Iterable[str] = read_text(path).splitlines()
     for number, line in enumerate(lines, start=1):
         text = line.strip()
         if not text or text.startswith("#"):

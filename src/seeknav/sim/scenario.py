@@ -43,6 +43,7 @@ from seeknav.assets import texture_path
 from seeknav.errors import ConfigError
 from seeknav.geometry import Pose2
 # YAML with lines (file:line: field errors), shared with the recognition-trial manifests
+from seeknav.io.text import read_text
 from seeknav.io.yaml_lines import Fields as _Fields, YamlDoc as _Doc, describe_value as _kind, read_vector as _vector
 from seeknav.sensors.camera import CameraMount, PinholeCamera, nao_head_camera, wheeled_robot_camera
 from seeknav.sensors.laser import HOKUYO_URG04LX, SICK_LMS200_1DEG_181, LaserSpec
@@ -587,8 +588,5 @@ def scenario_path(name_or_path: str | Path) -> Path:
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a shipped scenario by name (``nao-three-landmarks``) or a scenario file by path."""
     path = scenario_path(name_or_path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read: {exc.__class__.__name__}", source=path) from None
+    text = read_text(path, error=ConfigError)
     return parse_scenario(text, source=str(path))
