@@ -242,3 +242,19 @@ def test_visibility_counts_only_points_the_keyframe_could_see():
                     [1.0, 0.5],    # seen
                     [1.0, 1.0]])   # on a beam with no return (the wall is 4.2 m away there): unknown
     assert slam._visible([0], Pose2(), pts).tolist() == [True, True, False, False, True, False]
+
+
+def test_small_queries_close_the_loop_without_false_closures():
+    # a one-keyframe query holds only 40 to 80 points at the query spacing (as a 4 m scanner's
+    # three-keyframe query does on the Mines log): the true closures are partial overlaps that an
+    # absolute count of 40 inliers rejects, and the window the search then covers keeps growing
+    # until the block's corridor aliases (with 40: 0.7 m false closures on seed 3)
+    for seed in range(4):
+        slam, truth, _ = run(GraphSlamOptions(loop_query_keyframes=1), seed=seed)
+        scan_of = slam.keyframe_scan_indices()
+        accepted = [c for c in slam.loop_closures if c.accepted]
+        assert accepted, seed
+        for c in accepted:
+            err = truth[scan_of[c.i]].between(truth[scan_of[c.j]]).between(c.i_T_j)
+            assert math.hypot(err.x, err.y) < 0.1 and abs(err.theta) < math.radians(1.5), (seed, c.i, c.j)
+        assert ate(slam.trajectory(), truth) < 0.1, seed

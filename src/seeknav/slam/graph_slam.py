@@ -159,7 +159,11 @@ class GraphSlamOptions:
         At least this fraction of the query points must be visible to the candidate's scans.
     loop_min_inlier_fraction, loop_min_inliers
         After refinement, at least this fraction of the visible query points (and this number)
-        on a surface.
+        on a surface. The number also bounds the visible points; at the query spacing it is
+        metres of matched surface (20: 2 m). A short-range scanner's query holds few points (the
+        4 m URG-04LX's, 70 to 130 on the Mines log), so a larger number would demand most of
+        the query overlap: partial revisits would fail, and the search window, which grows
+        until a closure is accepted, would grow until aliased places fit.
     loop_max_sigma_xy, loop_max_sigma_theta
         Largest standard deviations of the refined match (every direction), at most.
     loop_max_refine_shift, loop_max_refine_turn
@@ -239,7 +243,7 @@ class GraphSlamOptions:
     loop_min_score: float = 0.45
     loop_min_visible_fraction: float = 0.25
     loop_min_inlier_fraction: float = 0.5
-    loop_min_inliers: int = 40
+    loop_min_inliers: int = 20
     loop_max_sigma_xy: float = 0.03
     loop_max_sigma_theta: float = math.radians(1.0)
     loop_max_refine_shift: float = 0.3
