@@ -13,8 +13,8 @@ import numpy as np
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
 from seeknav.io.atomic import write_text_atomic
-from seeknav.slam.posegraph import PoseGraph
 from seeknav.io.text import read_text
+from seeknav.slam.posegraph import PoseGraph
 
 __all__ = ["read_g2o", "write_g2o"]
 

@@ -27,8 +27,8 @@ import numpy as np
 
 from seeknav.errors import BadInput
 from seeknav.io.atomic import write_text_atomic
-from seeknav.vision.features import Features
 from seeknav.io.text import read_text
+from seeknav.vision.features import Features
 
 __all__ = ["MAGIC", "format_keypoints", "write_keypoints", "parse_keypoints", "read_keypoints"]
 

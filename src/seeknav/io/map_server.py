@@ -18,8 +18,8 @@ import yaml
 from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path, write_text_atomic
 from seeknav.io.images import decode_image
-from seeknav.slam.grid import OccupancyGrid
 from seeknav.io.text import read_text
+from seeknav.slam.grid import OccupancyGrid
 
 __all__ = ["write_map", "read_map", "map_image"]
 
