@@ -125,3 +125,49 @@ def test_wheel_counts_invert_the_increment():
         back = MINES_ROBOT.increment(dl, dr)
         assert abs(back.theta - step.theta) < 1e-12
         assert abs(back.x - step.x) < 1e-3 and abs(back.y - step.y) < 0.011
+
+
+def _carmen_text(n=12):
+    lines = []
+    for k in range(n):
+        ranges = " ".join(f"{2.0 + 0.01 * ((k + b) % 7):.3f}" for b in range(180))
+        lines.append(f"FLASER 180 {ranges} {0.1 * k} 0 0 {0.1 * k} 0 0 {100 + 0.2 * k:.3f} h {100 + 0.2 * k:.3f}")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("suffix, opener", [(".clf.gz", "gzip"), (".clf.bz2", "bz2"), (".clf.xz", "lzma")])
+def test_compressed_logs_read_as_the_plain_one(tmp_path, suffix, opener):
+    import importlib
+
+    text = _carmen_text()
+    plain = tmp_path / "log.clf"
+    plain.write_text(text)
+    packed = tmp_path / f"log{suffix}"
+    with importlib.import_module(opener).open(packed, "wt") as fh:
+        fh.write(text)
+    named = tmp_path / "no_suffix"  # told by the magic bytes, not the name
+    named.write_bytes(packed.read_bytes())
+    a = list(read_laser_log(plain))
+    for path in (packed, named):
+        b = list(read_laser_log(path))
+        assert len(b) == len(a) == 12
+        assert all(np.array_equal(x.scan.ranges, y.scan.ranges) and x.stamp == y.stamp for x, y in zip(a, b))
+        assert detect_log_format(path) == "carmen"
+
+
+@pytest.mark.parametrize("opener, n", [("gzip", 400), ("bz2", 2500), ("lzma", 400)])
+def test_a_truncated_compressed_log_is_one_line_and_skip_keeps_what_came_before(tmp_path, opener, n):
+    # (bzip2 decompresses in blocks of 900 kB of text: the cut must leave a whole block)
+    import importlib
+
+    path = tmp_path / "cut.log"
+    with importlib.import_module(opener).open(path, "wt") as fh:
+        fh.write(_carmen_text(n))
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(BadInput) as info:
+        list(read_laser_log(path))
+    assert "truncated or corrupt" in str(info.value) and "\n" not in str(info.value)
+    log = read_laser_log(path, on_error="skip")
+    kept = list(log)
+    assert 0 < len(kept) < n and log.skipped_count == 1

@@ -1,4 +1,4 @@
-"""CARMEN text logs (plain or gzip): ``FLASER``, ``ROBOTLASER1`` and ``ODOM`` messages.
+"""CARMEN text logs (plain, gzip, bzip2 or xz): ``FLASER``, ``ROBOTLASER1`` and ``ODOM`` messages.
 
 The messages read, field by field (CARMEN's old and new laser formats)::
 

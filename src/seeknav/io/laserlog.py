@@ -4,15 +4,17 @@ Every reader yields the same record, :class:`LaserLogRecord`: the scan, the whee
 the scan (``odom_T_base``), the pose the log itself gives for the scan when it has one (the
 SLAM-corrected pose of the CARMEN Radish logs), and where the laser sits on the robot.
 
-Which reader is used is decided by the content (a gzip stream is looked into), with the
-file name as a tie-breaker:
+Text logs may be plain or compressed with gzip, bzip2 or xz (told by their magic bytes, not
+their name); compressed logs are streamed, never decompressed to disk or memory whole. Which
+reader is used is decided by the content (a compressed stream is looked into), with the file
+name as a tie-breaker:
 
 =====================  =============================================================
 format                 recognized by
 =====================  =============================================================
 ``carmen``             a first message line starting with a CARMEN message name
                        (``PARAM``, ``ODOM``, ``FLASER``, ``ROBOTLASER1`` ...);
-                       ``.log``, ``.clf``, ``.log.gz``
+                       ``.log``, ``.clf`` (each also with ``.gz``, ``.bz2``, ``.xz``)
 ``mines``              a first line of integers, 706 or 707 of them (the URG-04LX
                        log of the CoreSLAM / BreezySLAM ``exp2.dat``); ``.dat``
 ``ros2``               a folder with ``metadata.yaml`` (or a ``.db3`` / ``.mcap`` file
@@ -48,7 +50,9 @@ Examples
 
 from __future__ import annotations
 
+import bz2
 import gzip
+import lzma
 import os
 import zlib
 from collections.abc import Iterable, Iterator
@@ -180,13 +184,21 @@ class LaserLog:
 
 
 # --------------------------------------------------------------------------- text helpers
+_COMPRESSED = (
+    (b"\x1f\x8b", gzip.open),           # gzip
+    (b"BZh", bz2.open),                  # bzip2
+    (b"\xfd7zXZ\x00", lzma.open),        # xz
+)
+
+
 def open_text(path: Path) -> IO[str]:
-    """Open a plain or gzip-compressed text file (by its magic bytes) for reading."""
+    """Open a plain, gzip, bzip2 or xz text file (told by its magic bytes) for streamed reading."""
     try:
         with open(path, "rb") as fh:
-            magic = fh.read(2)
-        if magic == b"\x1f\x8b":
-            return gzip.open(path, "rt", encoding="utf-8", errors="strict")
+            magic = fh.read(6)
+        for prefix, opener in _COMPRESSED:
+            if magic.startswith(prefix):
+                return opener(path, "rt", encoding="utf-8", errors="strict")
         return open(path, encoding="utf-8", errors="strict")
     except OSError as exc:
         raise BadInput(f"cannot open: {exc.strerror or exc.__class__.__name__}", source=path) from None
@@ -203,8 +215,8 @@ def numbered_lines(log: LaserLog) -> Iterator[tuple[int, str]]:
         try:
             for number, text in enumerate(fh, start=1):
                 yield number, text
-        except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
-            log._bad(BadInput(f"the gzip stream is truncated or corrupt ({exc})", source=log.path,
+        except (EOFError, zlib.error, gzip.BadGzipFile, lzma.LZMAError) as exc:
+            log._bad(BadInput(f"the compressed stream is truncated or corrupt ({exc})", source=log.path,
                               line=number + 1))
         except UnicodeDecodeError:
             log._bad(BadInput("not a text file (bytes that are not UTF-8)", source=log.path, line=number + 1))
@@ -248,7 +260,7 @@ def _first_message_line(path: Path) -> str | None:
                 stripped = text.strip()
                 if stripped and not stripped.startswith("#"):
                     return stripped
-    except (BadInput, OSError, EOFError, zlib.error, UnicodeDecodeError):
+    except (BadInput, OSError, EOFError, zlib.error, lzma.LZMAError, UnicodeDecodeError):
         return None
     return None
 
@@ -279,7 +291,9 @@ def detect_log_format(path: str | os.PathLike[str]) -> LogFormat:
         if len(tokens) >= 24 and all(t.lstrip("-").isdigit() for t in tokens[:24]):
             return "mines"
     name = p.name.lower()
-    if name.endswith((".log", ".log.gz", ".clf", ".clf.gz", ".carmen")):
+    for suffix in (".gz", ".bz2", ".xz"):
+        name = name.removesuffix(suffix)
+    if name.endswith((".log", ".clf", ".carmen")):
         return "carmen"
     if name.endswith(".dat"):
         return "mines"

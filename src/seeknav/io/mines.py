@@ -125,7 +125,7 @@ class MinesLog(LaserLog):
     Parameters
     ----------
     path
-        The ``.dat`` file (plain or gzip).
+        The ``.dat`` file (plain, gzip, bzip2 or xz).
     on_error
         ``"raise"`` or ``"skip"`` malformed lines (see :mod:`seeknav.io.laserlog`).
     robot
