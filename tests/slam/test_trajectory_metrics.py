@@ -153,3 +153,75 @@ def test_consecutive_scans_agree_under_true_poses_and_not_under_a_jittered_traje
     assert bad.distance_m.median > 0.01 and bad.within_3cm < good.within_3cm - 0.2
     with pytest.raises(BadInput, match="poses"):
         consecutive_consistency(points[:3], poses)
+
+
+# ----------------------------------------------------------------------------- relations
+def _walk(n=60, seed=0):
+    rng = np.random.default_rng(seed)
+    poses = [Pose2()]
+    for _ in range(n - 1):
+        poses.append(poses[-1] @ Pose2(rng.uniform(0.1, 0.3), rng.normal(0, 0.02), rng.normal(0, 0.2)))
+    return poses
+
+
+def _relations_of(poses, pairs):
+    rel = [poses[i].between(poses[j]) for i, j in pairs]
+    return np.array([[r.x, r.y, r.theta] for r in rel])
+
+
+def test_relation_errors_are_zero_for_the_true_poses_and_blind_to_a_rigid_motion():
+    from seeknav.slam.metrics import relation_errors
+
+    poses = _walk()
+    t = np.arange(len(poses)) * 0.2 + 1000.0
+    pairs = [(0, 5), (3, 40), (59, 2), (10, 11)]
+    d = _relations_of(poses, pairs)
+    moved = [Pose2(3.0, -2.0, 1.1) @ p for p in poses]
+    for traj in (poses, moved):
+        e = relation_errors(t, traj, t[[i for i, _ in pairs]], t[[j for _, j in pairs]], d)
+        assert e.used == 4 and e.skipped == 0
+        assert e.translation_m.max < 1e-9 and e.rotation_deg.max < 1e-7
+
+
+def test_relation_error_is_the_cartographer_formula_and_the_std_is_the_sample_one():
+    from seeknav.slam.metrics import relation_errors
+
+    # P1 = identity, P2 = (1, 0, 0.1); expected (1, 0.1, 0): E = (P1^-1 P2) expected^-1
+    est = [Pose2(), Pose2(1.0, 0.0, 0.1)]
+    e = relation_errors([0.0, 1.0], est, [0.0, 0.0], [1.0, 1.0], [[1.0, 0.1, 0.0], [1.0, 0.0, 0.1]])
+    err = (est[0].between(est[1])) @ Pose2(1.0, 0.1, 0.0).inverse()
+    assert e.translation[0] == pytest.approx(math.hypot(err.x, err.y))
+    assert e.rotation[0] == pytest.approx(0.1)
+    assert e.translation[1] == pytest.approx(0.0, abs=1e-12)
+    assert e.translation_m.std == pytest.approx(np.std(e.translation, ddof=1))
+    assert e.rotation_sq_deg2.mean == pytest.approx(np.mean(np.degrees(e.rotation) ** 2))
+    assert e.worst() == 0 and e.count_over(0.05) == 1
+
+
+def test_relations_without_a_pose_near_their_stamps_are_skipped_and_counted_in_any_order():
+    from seeknav.slam.metrics import relation_errors
+
+    poses = _walk(30)
+    t = np.arange(30) * 1.0
+    pairs = [(0, 10), (4, 20), (7, 29)]
+    d = _relations_of(poses, pairs)
+    t1 = t[[0, 4, 7]].copy()
+    t2 = t[[10, 20, 29]].copy()
+    t2[1] += 0.5  # no pose within 0.1 s of this stamp
+    perm = np.random.default_rng(3).permutation(30)  # the trajectory's order does not matter
+    e = relation_errors(t[perm], [poses[k] for k in perm], t1, t2, d, max_dt=0.1)
+    assert (e.used, e.skipped) == (2, 1) and e.skipped_index.tolist() == [1]
+    assert e.translation_m.max < 1e-9
+    assert e.summary()["skipped"] == 1
+
+
+def test_trajectory_evaluation_does_not_depend_on_the_order_of_the_estimate():
+    poses = _walk(80, seed=2)
+    t = np.arange(80) * 0.1
+    rng = np.random.default_rng(5)
+    est = [p @ Pose2(rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.005)) for p in poses]
+    perm = rng.permutation(80)
+    a = evaluate_trajectory(t, est, t, poses, rng=np.random.default_rng(0))
+    b = evaluate_trajectory(t[perm], [est[k] for k in perm], t, poses, rng=np.random.default_rng(0))
+    assert a.local_translation_m.mean == pytest.approx(b.local_translation_m.mean)
+    assert a.global_translation_m.mean == pytest.approx(b.global_translation_m.mean)

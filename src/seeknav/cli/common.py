@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["describe", "add_seed", "seed_value", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
+__all__ = ["describe", "add_seed", "seed_value", "add_out", "add_json", "progress", "print_json", "json_safe",
+           "ensure_out_dir",
            "ensure_out_file"]
 
 
@@ -82,8 +84,20 @@ def ensure_out_file(path: Path, option: str) -> Path:
     return path
 
 
+def json_safe(data: Any) -> Any:
+    """``data`` with every float that is not finite (NaN, inf) as ``None``: JSON has no NaN."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: json_safe(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [json_safe(v) for v in data]
+    return data
+
+
 def print_json(data: Any) -> None:
-    json.dump(data, sys.stdout, indent=2)
+    """Print ``data`` as strict JSON (a value that is not a finite number is printed as null)."""
+    json.dump(json_safe(data), sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
 
 

@@ -33,7 +33,7 @@ from seeknav.errors import BadInput
 from seeknav.geometry import Pose2, wrap_angle
 
 __all__ = ["ErrorStats", "TrajectoryErrors", "relative_errors", "absolute_trajectory_error", "associate",
-           "align_se2", "evaluate_trajectory", "RevisitConsistency", "revisit_consistency",
+           "align_se2", "evaluate_trajectory", "RelationErrors", "relation_errors", "nearest_stamps", "RevisitConsistency", "revisit_consistency",
            "consecutive_consistency"]
 
 
@@ -48,11 +48,17 @@ class ErrorStats:
     count: int
 
     @classmethod
-    def of(cls, values: ArrayLike) -> "ErrorStats":
+    def of(cls, values: ArrayLike, *, ddof: int = 0) -> "ErrorStats":
+        """The statistics of ``values``; ``ddof=1`` gives the sample standard deviation."""
         v = np.asarray(values, dtype=float)
         if v.size == 0:
             return cls(math.nan, math.nan, math.nan, math.nan, 0)
-        return cls(float(v.mean()), float(v.std()), float(np.median(v)), float(v.max()), int(v.size))
+        std = float(v.std(ddof=ddof)) if v.size > ddof else math.nan
+        return cls(float(v.mean()), std, float(np.median(v)), float(v.max()), int(v.size))
+
+    def as_dict(self) -> dict:
+        """The fields, with ``None`` for a value that is not a number (JSON has no NaN)."""
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,23 +139,24 @@ def associate(
     """Indices ``(i_est, i_ref)`` of poses whose stamps agree within ``max_dt`` seconds.
 
     Each estimated stamp takes the nearest reference stamp; a reference pose is used once.
-    Stamps need not be sorted.
+    Stamps need not be sorted; the pairs come in the order of the reference stamps, so the
+    result does not depend on the order of either file.
     """
     te = np.asarray(est_stamps, dtype=float)
     tr = np.asarray(ref_stamps, dtype=float)
     if te.size == 0 or tr.size == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    order = np.argsort(tr, kind="stable")
-    trs = tr[order]
-    k = np.clip(np.searchsorted(trs, te), 1, len(trs) - 1) if len(trs) > 1 else np.zeros(len(te), np.int64)
-    left = np.maximum(k - 1, 0)
-    pick = np.where(np.abs(trs[left] - te) <= np.abs(trs[k] - te), left, k)
-    ok = np.abs(trs[pick] - te) <= max_dt
-    i_est = np.nonzero(ok)[0]
-    i_ref = order[pick[ok]]
-    _, first = np.unique(i_ref, return_index=True)
-    keep = np.sort(first)
-    return i_est[keep], i_ref[keep]
+    nearest, dt = nearest_stamps(tr, te)
+    i_est = np.flatnonzero(dt <= max_dt)
+    i_ref = nearest[i_est]
+    # one estimated pose per reference pose (the nearest in time), in reference-stamp order
+    order = np.lexsort((dt[i_est], tr[i_ref], i_ref))
+    i_est, i_ref = i_est[order], i_ref[order]
+    first = np.ones(i_ref.size, dtype=bool)
+    first[1:] = i_ref[1:] != i_ref[:-1]
+    i_est, i_ref = i_est[first], i_ref[first]
+    by_time = np.lexsort((i_ref, tr[i_ref]))
+    return i_est[by_time], i_ref[by_time]
 
 
 def evaluate_trajectory(
@@ -197,6 +204,141 @@ def evaluate_trajectory(
         ate_m=ErrorStats.of(ate),
         ate_rmse_m=float(np.sqrt(np.mean(ate**2))),
         alignment=(align.x, align.y, align.theta),
+    )
+
+
+def nearest_stamps(stamps: ArrayLike, queries: ArrayLike) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """For each query stamp, the index of the nearest of ``stamps`` and the absolute difference.
+
+    ``stamps`` need not be sorted (a log's clock may step back); a tie takes the earlier stamp.
+    """
+    t = np.asarray(stamps, dtype=float).ravel()
+    q = np.asarray(queries, dtype=float).ravel()
+    if t.size == 0:
+        return np.zeros(q.size, np.int64), np.full(q.size, math.inf)
+    order = np.argsort(t, kind="stable")
+    ts = t[order]
+    k = np.clip(np.searchsorted(ts, q), 1, max(len(ts) - 1, 1)) if len(ts) > 1 else np.zeros(q.size, np.int64)
+    left = np.maximum(k - 1, 0)
+    pick = np.where(np.abs(ts[left] - q) <= np.abs(ts[k] - q), left, k)
+    return order[pick], np.abs(ts[pick] - q)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RelationErrors:
+    """The error of a trajectory over ground-truth relations (Kümmerle et al. 2009).
+
+    For each relation ``k`` with poses ``P1, P2`` of the trajectory at its two stamps and the
+    expected relative pose ``D``, ``E = (P1^-1 P2) D^-1``; the translational error is ``|t(E)|``
+    and the rotational error ``|angle(E)|``. Means are reported with the *sample* standard
+    deviation, as Cartographer's ``compute_relations_metrics`` does (Hess et al. 2016, Table I).
+
+    Attributes
+    ----------
+    used, skipped
+        Relations evaluated, and relations left out because a stamp has no pose within
+        ``max_dt`` (counted, never dropped silently).
+    translation_m, translation_sq_m2, rotation_deg, rotation_sq_deg2
+        Statistics of ``|t(E)|``, its square, ``|angle(E)|`` in degrees and its square.
+    index
+        ``(used,)`` index (into the relations given) of each evaluated relation.
+    translation, rotation
+        ``(used,)`` per-relation errors, metres and radians.
+    skipped_index
+        ``(skipped,)`` index of each relation left out.
+    max_dt
+        The stamp tolerance used, seconds.
+    """
+
+    used: int
+    skipped: int
+    translation_m: ErrorStats
+    translation_sq_m2: ErrorStats
+    rotation_deg: ErrorStats
+    rotation_sq_deg2: ErrorStats
+    index: NDArray[np.int64]
+    translation: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+    skipped_index: NDArray[np.int64]
+    max_dt: float
+
+    def worst(self, by: str = "translation") -> int | None:
+        """Index (into the relations given) of the relation with the largest error, or ``None``."""
+        if self.used == 0:
+            return None
+        values = self.translation if by == "translation" else self.rotation
+        return int(self.index[int(np.argmax(values))])
+
+    def count_over(self, translation_m: float) -> int:
+        """How many evaluated relations err by more than ``translation_m`` metres."""
+        return int(np.count_nonzero(self.translation > translation_m))
+
+    def summary(self) -> dict:
+        """The statistics as a JSON-safe dict (no per-relation arrays)."""
+        return {"used": self.used, "skipped": self.skipped, "max_dt_s": self.max_dt,
+                "translation_m": self.translation_m.as_dict(), "translation_sq_m2": self.translation_sq_m2.as_dict(),
+                "rotation_deg": self.rotation_deg.as_dict(), "rotation_sq_deg2": self.rotation_sq_deg2.as_dict(),
+                "over_0.5m": self.count_over(0.5)}
+
+
+def relation_errors(
+    stamps: ArrayLike,
+    poses: Sequence[Pose2] | ArrayLike,
+    t1: ArrayLike,
+    t2: ArrayLike,
+    expected: ArrayLike,
+    *,
+    max_dt: float = 0.1,
+) -> RelationErrors:
+    """The relation error of a trajectory (Kümmerle et al. 2009; see :class:`RelationErrors`).
+
+    Parameters
+    ----------
+    stamps
+        ``(N,)`` stamps of the trajectory, seconds, in any order (each must be unique).
+    poses
+        ``N`` poses (:class:`~seeknav.geometry.Pose2` or rows ``x, y, theta``), in the frame
+        the relations are about (the robot's odometry point).
+    t1, t2, expected
+        ``(K,)``, ``(K,)`` and ``(K, 3)``: the relations, ``t1_T_t2 = (x, y, yaw)``.
+    max_dt
+        A relation whose stamp has no pose within this many seconds is skipped and counted.
+
+    Examples
+    --------
+    >>> from seeknav.geometry import Pose2
+    >>> r = relation_errors([0.0, 1.0], [Pose2(0, 0, 0), Pose2(1.0, 0.1, 0.0)], [0.0], [1.0], [[1.0, 0.0, 0.0]])
+    >>> round(r.translation_m.mean, 6), r.used, r.skipped
+    (0.1, 1, 0)
+    """
+    a = _as_arrays(poses) if len(poses) and isinstance(poses[0], Pose2) else np.asarray(poses, float).reshape(-1, 3)
+    t = np.asarray(stamps, dtype=float).ravel()
+    if t.size != len(a):
+        raise ValueError(f"{t.size} stamps for {len(a)} poses")
+    q1, q2 = np.asarray(t1, float).ravel(), np.asarray(t2, float).ravel()
+    d = np.asarray(expected, float).reshape(-1, 3)
+    if not (q1.size == q2.size == len(d)):
+        raise ValueError(f"relations: {q1.size} t1, {q2.size} t2, {len(d)} expected poses")
+    i1, dt1 = nearest_stamps(t, q1)
+    i2, dt2 = nearest_stamps(t, q2)
+    ok = (dt1 <= max_dt) & (dt2 <= max_dt)
+    used = np.flatnonzero(ok)
+    rel = _relative(a, i1[used], i2[used])  # P1^-1 P2
+    dk = d[used]
+    # E = rel * D^-1: rotation rel.theta - D.theta, translation t_rel - R(angle E) t_D
+    angle = wrap_angle(rel[:, 2] - dk[:, 2])
+    c, s = np.cos(angle), np.sin(angle)
+    ex = rel[:, 0] - (c * dk[:, 0] - s * dk[:, 1])
+    ey = rel[:, 1] - (s * dk[:, 0] + c * dk[:, 1])
+    trans = np.hypot(ex, ey)
+    rot = np.abs(angle)
+    deg = np.degrees(rot)
+    return RelationErrors(
+        used=int(used.size), skipped=int(q1.size - used.size),
+        translation_m=ErrorStats.of(trans, ddof=1), translation_sq_m2=ErrorStats.of(trans**2, ddof=1),
+        rotation_deg=ErrorStats.of(deg, ddof=1), rotation_sq_deg2=ErrorStats.of(deg**2, ddof=1),
+        index=used.astype(np.int64), translation=trans, rotation=rot,
+        skipped_index=np.flatnonzero(~ok).astype(np.int64), max_dt=float(max_dt),
     )
 
 
