@@ -173,6 +173,17 @@ class GraphSlamOptions:
         Floors ``(xy, theta)`` added to a loop edge's standard deviations (a loop closure
         matches against a neighbourhood of keyframes whose own relative poses carry the front
         end's errors: on the Radish logs accepted closures err by 3 to 9 cm, up to a degree).
+    loop_corroboration, loop_strong_score
+        A verified closure that disagrees with the estimate (it would move the map) and whose
+        score is below ``loop_strong_score`` becomes an edge only with a second, independent
+        match within ``loop_corroboration`` metres of travel (0: at once): a later query
+        matched where the closure says the robot is (in a fresh closure's small window), or
+        another closure to the same stretch of the old trajectory that implies the same
+        correction. A weak match in a large search window can be an alias (a corridor, a row
+        of equal rooms); a strong one, or two that agree, rarely are.
+    loop_consistency_xy, loop_consistency_theta
+        Two closures agree when the places they give the newer keyframe differ by at most this
+        (metres, radians), plus the window growth for the travel between them.
 
     Back end
     --------
@@ -249,6 +260,10 @@ class GraphSlamOptions:
     loop_max_refine_shift: float = 0.3
     loop_max_refine_turn: float = math.radians(6.0)
     loop_edge_sigma_floor: tuple[float, float] = (0.05, math.radians(1.0))
+    loop_corroboration: float = 10.0
+    loop_strong_score: float = 0.7
+    loop_consistency_xy: float = 0.3
+    loop_consistency_theta: float = math.radians(3.0)
     robust: Literal["none", "huber", "cauchy", "dcs", "geman-mcclure", "gnc"] = "gnc"
     kernel_width: float = 1.0
     max_iterations: int = 50
@@ -268,6 +283,8 @@ class GraphSlamOptions:
                 raise ValueError(f"GraphSlamOptions.{name} must be > 0, got {getattr(self, name)}")
         if self.submap_keyframes < 1 or self.loop_query_keyframes < 1 or self.loop_max_candidates < 0:
             raise ValueError("GraphSlamOptions: submap_keyframes and loop_query_keyframes must be >= 1")
+        if not (self.loop_corroboration >= 0 and self.loop_consistency_xy > 0 and self.loop_consistency_theta > 0):
+            raise ValueError("GraphSlamOptions: loop_corroboration must be >= 0, the loop consistency bounds > 0")
         if not self.gnc_step > 1:
             raise ValueError(f"GraphSlamOptions.gnc_step must be > 1, got {self.gnc_step}")
         if not all(0 < getattr(self, f) <= 1 for f in ("min_fit", "loop_min_inlier_fraction", "loop_min_visible_fraction")):
@@ -304,8 +321,13 @@ class MatchQuality:
 class LoopClosure:
     """A loop-closure attempt between keyframes ``i`` (old) and ``j`` (new).
 
-    ``accepted`` says whether it became an edge; ``reason`` why not (``"score"``,
-    ``"overlap"``, ``"inliers"``, ``"covariance"``, ``"unstable"``, ``"too_few_points"``) or ``"accepted"``.
+    ``accepted`` says whether it passed verification; ``reason`` why not (``"score"``,
+    ``"overlap"``, ``"inliers"``, ``"covariance"``, ``"unstable"``, ``"too_few_points"``) or
+    ``"accepted"``. A verified closure that agrees with the estimate, or matches strongly,
+    becomes an edge at once; a weaker one that would move the map (its disagreement beyond the
+    99 % bound) waits for the closures after it (see ``GraphSlamOptions.loop_corroboration``).
+    :attr:`GraphSlam.closure_log` says what became of each: ``"added"``, ``"corroborated"`` or
+    ``"uncorroborated"`` (dropped after waiting for a second match in vain).
     """
 
     i: int
@@ -315,6 +337,7 @@ class LoopClosure:
     reason: str
     score: float = 0.0
     fit: float = 0.0
+    information: NDArray[np.float64] | None = None
 
 
 # --------------------------------------------------------------------------- numba kernels
@@ -696,6 +719,14 @@ class _Keyframe:
 
 
 @dataclass(slots=True)
+class _Waiting:
+    """A verified closure that would move the map, waiting for corroboration."""
+
+    result: LoopClosure
+    path: float  # path length at its new keyframe
+
+
+@dataclass(slots=True)
 class _Stats:
     scans: int = 0
     keyframes: int = 0
@@ -708,6 +739,7 @@ class _Stats:
     loop_attempts: int = 0
     loop_accepted: int = 0
     loop_rejected: dict[str, int] = field(default_factory=dict)
+    loop_fates: dict[str, int] = field(default_factory=dict)
     external_constraints: int = 0
     optimizations: int = 0
     robust_optimizations: int = 0
@@ -758,7 +790,8 @@ class GraphSlam:
         self._prev_stamp: float | None = None
         self._since_keyframe = (0.0, 0.0)
         self._path_length = 0.0
-        self._travel_since_closure = 0.0
+        self._closure_old: list[int] = []  # accepted closures: the old keyframe ...
+        self._closure_new_path: list[float] = []  # ... and the path length at the new one
         self._submap: _Cloud | None = None
         self._submap_field: tuple | None = None
         self._grid: OccupancyGrid | None = None
@@ -773,6 +806,8 @@ class GraphSlam:
         self._last_search_path = -math.inf
         self._field_cache: dict[int, tuple[int, _Cloud, tuple]] = {}
         self.loop_closures: list[LoopClosure] = []
+        self.closure_log: list[tuple[int, int, str]] = []  # (i, j, fate) of every verified closure
+        self._unconfirmed: list[_Waiting] = []  # verified closures that would move the map, waiting
         self._stats = _Stats()
 
     # ------------------------------------------------------------------ public views
@@ -791,7 +826,8 @@ class GraphSlam:
             "matched_after_search": s.matched_after_search, "odometry_fallbacks": s.odometry_fallbacks,
             "scans_without_points": s.scans_without_points, "scans_without_odometry": s.scans_without_odometry,
             "time_gaps": s.time_gaps, "loop_attempts": s.loop_attempts, "loop_accepted": s.loop_accepted,
-            "loop_rejected": dict(s.loop_rejected), "external_constraints": s.external_constraints,
+            "loop_rejected": dict(s.loop_rejected), "loop_edges": dict(s.loop_fates),
+            "loop_waiting": len(self._unconfirmed), "external_constraints": s.external_constraints,
             "optimizations": s.optimizations, "robust_optimizations": s.robust_optimizations,
             "optimization_seconds": round(s.optimization_seconds, 6),
         }
@@ -883,7 +919,6 @@ class GraphSlam:
         moved = self._prev_pose.between(pose)
         step = math.hypot(moved.x, moved.y)
         self._path_length += step
-        self._travel_since_closure += step
         dd, da = self._since_keyframe
         dd, da = dd + step, da + abs(moved.theta)
         self._prev_pose = pose
@@ -1183,11 +1218,36 @@ class GraphSlam:
         return predicted, prior_cov, "odometry"
 
     # ------------------------------------------------------------------ loop closure
-    def _loop_window(self) -> tuple[float, float]:
+    def _loop_windows(self, ids: NDArray[np.int64], path_j: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Search-window half-widths ``(xy, theta)`` for closing the loop to each keyframe of ``ids``.
+
+        The window is the uncertainty of the newest keyframe relative to the candidate, which
+        grows with the travel that separates them in the pose graph: along the trajectory, or
+        through an accepted closure, where two stretches of front-end drift meet: the travel
+        since the closure's new keyframe and the travel between its old keyframe and the
+        candidate (the larger of the two counts; on a revisit both grow together). A closure
+        within a room that the robot only just entered says nothing about how far it is from
+        places it left long ago, so it does not shrink their windows; and a place the graph
+        ties closely is searched in a small window, where a large one would let aliases in.
+        """
         o = self.options
-        d = self._travel_since_closure
-        return (min(o.loop_max_window_xy, o.loop_window_xy + o.loop_window_growth_xy * d),
-                min(o.loop_max_window_theta, o.loop_window_theta + o.loop_window_growth_theta * d))
+        path_k = np.array([self._keyframes[i].path_length for i in ids], dtype=float)
+        since = path_j - path_k
+        if self._closure_old:
+            old_path = np.array([self._keyframes[i].path_length for i in self._closure_old], dtype=float)
+            new_path = np.asarray(self._closure_new_path, dtype=float)
+            through = np.maximum((path_j - new_path)[None, :], np.abs(old_path[None, :] - path_k[:, None]))
+            since = np.minimum(since, through.min(axis=1))
+        return (np.minimum(o.loop_max_window_xy, o.loop_window_xy + o.loop_window_growth_xy * since),
+                np.minimum(o.loop_max_window_theta, o.loop_window_theta + o.loop_window_growth_theta * since))
+
+    def _selection_radius(self, path_j: float) -> float:
+        """The front end's own uncertainty since its latest correction (any accepted closure):
+        candidates are looked for within it (plus the overlap distance) even where the graph
+        ties them more closely, since where the graph is wrong the candidate is too."""
+        o = self.options
+        since = path_j - (self._closure_new_path[-1] if self._closure_new_path else 0.0)
+        return min(o.loop_max_window_xy, o.loop_window_xy + o.loop_window_growth_xy * since)
 
     def _close_loops(self) -> None:
         o = self.options
@@ -1199,11 +1259,10 @@ class GraphSlam:
             self._maybe_optimize(j)
             return
         self._last_search_path = path_j
-        window_xy, window_theta = self._loop_window()
         # keyframes closer than the typical range of the scans see the same surfaces
         pts_j = self._keyframes[j].points
         typical = float(np.median(np.hypot(pts_j[:, 0], pts_j[:, 1]))) if len(pts_j) else 0.0
-        radius = window_xy + max(o.loop_overlap_distance, o.loop_overlap_range_fraction * typical)
+        overlap = max(o.loop_overlap_distance, o.loop_overlap_range_fraction * typical)
         cur = self._graph.nodes[j]
         first_recent = j - max(o.submap_keyframes, o.loop_query_keyframes)
         ids = [k for k in range(0, max(0, first_recent)) if path_j - self._keyframes[k].path_length >= o.loop_min_travel]
@@ -1212,14 +1271,20 @@ class GraphSlam:
             return
         pos = np.array([[self._graph.nodes[k].x, self._graph.nodes[k].y] for k in ids])
         d = np.hypot(pos[:, 0] - cur.x, pos[:, 1] - cur.y)
+        near = np.flatnonzero(d <= o.loop_max_window_xy + overlap)
+        ids, d = [ids[t] for t in near], d[near]
+        windows_xy, windows_theta = self._loop_windows(np.asarray(ids, dtype=np.int64), path_j)
+        selection = self._selection_radius(path_j)
         order = np.argsort(d, kind="stable")
         chosen: list[int] = []
+        windows: dict[int, tuple[float, float]] = {}
         for t in order:
-            if d[t] > radius:
-                break
+            if d[t] > max(windows_xy[t], selection) + overlap:
+                continue
             k = ids[t]
             if all(abs(k - c) > 2 * o.loop_candidate_halfwidth + 1 for c in chosen):
                 chosen.append(k)
+                windows[k] = (float(windows_xy[t]), float(windows_theta[t]))
                 if len(chosen) >= o.loop_max_candidates:
                     break
         if not chosen:
@@ -1235,25 +1300,119 @@ class GraphSlam:
         query_full = np.vstack(query_parts) if query_parts else np.zeros((0, 2))
         query = _voxel(query_full, o.loop_query_spacing)
         urgent = False
+        self._expire_unconfirmed(path_j)
+        urgent = self._corroborate(j, query, cur, path_j)
         for i in chosen:
-            result = self._verify(i, j, query, cur, window_xy, window_theta)
+            result = self._verify(i, j, query, cur, *windows[i])
             self.loop_closures.append(result)
             self._stats.loop_attempts += 1
-            if result.accepted:
-                self._stats.loop_accepted += 1
-                self._pending += 1
-                self._travel_since_closure = 0.0
-                edge = self._graph.edges[-1]
-                r = edge.measurement.between(self._graph.nodes[i].between(cur))
-                e = np.array([r.x, r.y, r.theta])
-                urgent |= float(e @ edge.information @ e) > _CHI2_3DOF_99
-            else:
+            if not result.accepted:
                 self._stats.loop_rejected[result.reason] = self._stats.loop_rejected.get(result.reason, 0) + 1
+                continue
+            r = result.i_T_j.between(self._graph.nodes[i].between(cur))
+            e = np.array([r.x, r.y, r.theta])
+            moves_map = float(e @ result.information @ e) > _CHI2_3DOF_99
+            if not moves_map or result.score >= o.loop_strong_score or o.loop_corroboration == 0:
+                # it agrees with the estimate (it cannot bend the map), or the match is strong
+                self._add_closure(result, path_j, "added")
+                urgent |= moves_map
+                continue
+            agree = [u for u in self._unconfirmed
+                     if self._same_stretch(u.result, result) and self._consistent(u.result, result, u.path, path_j)]
+            if agree:
+                for u in agree:
+                    self._unconfirmed.remove(u)
+                    self._add_closure(u.result, u.path, "corroborated")
+                self._add_closure(result, path_j, "corroborated")
+                urgent = True
+            else:
+                self._unconfirmed.append(_Waiting(result, path_j))
         if urgent:
             self._pending_urgent = True
             self.optimize()
         else:
             self._maybe_optimize(j)
+
+    def _add_closure(self, result: LoopClosure, path_j: float, fate: str) -> None:
+        """Make a verified closure an edge of the graph."""
+        self._graph.add_edge(result.i, result.j, result.i_T_j, result.information)
+        self._stats.loop_accepted += 1
+        self._stats.loop_fates[fate] = self._stats.loop_fates.get(fate, 0) + 1
+        self.closure_log.append((result.i, result.j, fate))
+        self._pending += 1
+        self._closure_old.append(result.i)
+        self._closure_new_path.append(path_j)
+
+    def _expire_unconfirmed(self, path_j: float) -> None:
+        """Drop the closures that waited ``loop_corroboration`` metres for a second match in vain."""
+        keep = []
+        for u in self._unconfirmed:
+            if path_j - u.path <= self.options.loop_corroboration:
+                keep.append(u)
+            else:
+                self._stats.loop_rejected["uncorroborated"] = self._stats.loop_rejected.get("uncorroborated", 0) + 1
+                self.closure_log.append((u.result.i, u.result.j, "uncorroborated"))
+        self._unconfirmed = keep
+
+    def _corroborate(self, j: int, query: NDArray[np.float64], map_T_j: Pose2, path_j: float) -> bool:
+        """Look for the second match of each waiting closure: where it says the newest keyframe
+        is (its correction carried along the front end), match the newest query against the old
+        keyframe nearest to that place, in the window of a fresh closure. A true closure's
+        place shows the same surfaces again; an alias's does not. Returns whether an edge was
+        added."""
+        o = self.options
+        added = False
+        for u in list(self._unconfirmed):
+            w = u.result
+            if w.j == j:
+                continue
+            nodes = self._graph.nodes
+            claimed = (nodes[w.i] @ w.i_T_j) @ nodes[w.j].between(map_T_j)  # map_T_j if w is true
+            path_i = self._keyframes[w.i].path_length
+            ids = [k for k in range(len(self._keyframes))
+                   if abs(self._keyframes[k].path_length - path_i) <= o.loop_corroboration
+                   and path_j - self._keyframes[k].path_length >= o.loop_min_travel]
+            if not ids:
+                continue
+            pos = np.array([[nodes[k].x, nodes[k].y] for k in ids])
+            i = ids[int(np.argmin(np.hypot(pos[:, 0] - claimed.x, pos[:, 1] - claimed.y)))]
+            result = self._verify(i, j, query, claimed, o.loop_window_xy, o.loop_window_theta)
+            self.loop_closures.append(result)
+            self._stats.loop_attempts += 1
+            if not result.accepted:
+                self._stats.loop_rejected[result.reason] = self._stats.loop_rejected.get(result.reason, 0) + 1
+                continue
+            if not self._consistent(w, result, u.path, path_j):
+                continue
+            self._unconfirmed.remove(u)
+            self._add_closure(w, u.path, "corroborated")
+            self._add_closure(result, path_j, "corroborated")
+            added = True
+        return added
+
+    def _same_stretch(self, a: LoopClosure, b: LoopClosure) -> bool:
+        """Whether two closures tie to the same stretch of the old trajectory (within
+        ``loop_corroboration`` metres of travel): only there does the current map place their
+        old keyframes consistently enough to compare them."""
+        kf = self._keyframes
+        return abs(kf[a.i].path_length - kf[b.i].path_length) <= self.options.loop_corroboration
+
+    def _consistent(self, a: LoopClosure, b: LoopClosure, path_a: float, path_b: float) -> bool:
+        """Whether two verified closures imply the same place for the newer one's keyframe.
+
+        ``a`` places its keyframe ``a.j`` on the old map (at ``map_T_i @ i_T_j``); the front end
+        carries that to ``b.j``; ``b`` places ``b.j`` on the old map directly. Two independent
+        matches of a true revisit agree up to the front end's drift between them; an aliased
+        match (a corridor, a repeated room) and a true one, or two aliased ones, do not.
+        """
+        o = self.options
+        nodes = self._graph.nodes
+        via_a = (nodes[a.i] @ a.i_T_j) @ nodes[a.j].between(nodes[b.j])
+        via_b = nodes[b.i] @ b.i_T_j
+        d = via_a.between(via_b)
+        travel = abs(path_b - path_a)
+        return (math.hypot(d.x, d.y) <= o.loop_consistency_xy + o.loop_window_growth_xy * travel
+                and abs(d.theta) <= o.loop_consistency_theta + o.loop_window_growth_theta * travel)
 
     def _maybe_optimize(self, j: int) -> None:
         if self._pending and j - self._last_optimized_keyframe >= self.options.optimize_every:
@@ -1336,5 +1495,4 @@ class GraphSlam:
         if not (sxy <= o.loop_max_sigma_xy and sth <= o.loop_max_sigma_theta):
             return LoopClosure(i, j, fit.pose, False, "covariance", score=score, fit=fit.fit)
         info = _information(_rotate_cov(cov, fit.pose.theta), o.loop_edge_sigma_floor)
-        self._graph.add_edge(i, j, fit.pose, info)
-        return LoopClosure(i, j, fit.pose, True, "accepted", score=score, fit=fit.fit)
+        return LoopClosure(i, j, fit.pose, True, "accepted", score=score, fit=fit.fit, information=info)
