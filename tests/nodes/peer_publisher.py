@@ -56,7 +56,7 @@ def sample_messages() -> dict[str, tuple[str, object]]:
 def main(endpoint: str) -> None:
     from seeknav.nodes.transport import Context, ZenohSettings
 
-    with Context(ZenohSettings(listen=(endpoint,))) as ctx:
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as ctx:
         node = ctx.node("peer_publisher")
         msgs = sample_messages()
         pubs = {topic: node.publisher(topic, msgtype) for topic, (msgtype, _) in msgs.items()}

@@ -62,7 +62,7 @@ def test_a_planner_that_starts_late_plans_on_the_latched_map(tmp_path: Path) -> 
     grid = OccupancyGrid(resolution=0.1, origin=(0.0, 0.0), shape=(40, 40))
     grid.logodds[:] = -3.0  # free
     grid.logodds[0:30, 20] = 3.0  # a wall with a gap at the top
-    with Context(ZenohSettings(listen=(endpoint,))) as ctx:
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as ctx:
         node = ctx.node("mapper")
         node.publisher(P.MAP, "nav_msgs/msg/OccupancyGrid", LATCHED_QOS).publish(occupancy_grid_msg(1.0, grid))
         node.publisher(P.GOAL, "geometry_msgs/msg/PoseStamped", LATCHED_QOS).publish(
@@ -70,7 +70,7 @@ def test_a_planner_that_starts_late_plans_on_the_latched_map(tmp_path: Path) -> 
         node.publisher(P.SLAM_POSE, "geometry_msgs/msg/PoseStamped")
         plans = node.subscription(P.PLAN, "nav_msgs/msg/Path", LATCHED_QOS)
         time.sleep(0.5)  # the map is out before the planner exists
-        planner = subprocess.Popen([sys.executable, "-m", "seeknav", "node", "planner", "--connect", endpoint],
+        planner = subprocess.Popen([sys.executable, "-m", "seeknav", "node", "planner", "--peer", "--connect", endpoint],
                                    stderr=subprocess.PIPE, text=True)
         try:
             item = plans.wait(timeout=60.0)
@@ -93,10 +93,10 @@ def test_a_realtime_robot_node_drives_by_cmd_vel(tmp_path: Path) -> None:
     twist = T["geometry_msgs/msg/Twist"](linear=T["geometry_msgs/msg/Vector3"](x=0.3, y=0.0, z=0.0),
                                          angular=T["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0))
     robot = subprocess.Popen([sys.executable, "-m", "seeknav", "node", "robot", "--scenario", "lab-five-goals",
-                              "--realtime", "--duration", "6", "--listen", endpoint, "--out", str(tmp_path)],
+                              "--realtime", "--duration", "6", "--peer", "--listen", endpoint, "--out", str(tmp_path)],
                              stderr=subprocess.PIPE, text=True)
     try:
-        with Context(ZenohSettings(connect=(endpoint,))) as ctx:
+        with Context(ZenohSettings(connect=(endpoint,), router=None)) as ctx:
             node = ctx.node("teleop")
             cmd = node.publisher(P.CMD_VEL, "geometry_msgs/msg/Twist")
             odom = node.subscription(P.ODOM, "nav_msgs/msg/Odometry", drop_stale=False)

@@ -41,7 +41,7 @@ def test_every_message_type_crosses_processes_with_the_right_cdr_bytes() -> None
     store = typestore()
     peer = subprocess.Popen([sys.executable, str(PEER), endpoint])
     try:
-        with Context(ZenohSettings(connect=(endpoint,))) as ctx:
+        with Context(ZenohSettings(connect=(endpoint,), router=None)) as ctx:
             node = ctx.node("checker")
             subs = {topic: node.subscription(topic, msgtype, drop_stale=False) for topic, (msgtype, _) in expected.items()}
             got = {}
@@ -67,10 +67,10 @@ def test_every_message_type_crosses_processes_with_the_right_cdr_bytes() -> None
 
 def test_stale_messages_are_dropped_and_late_joiners_get_latched_ones() -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with Context(ZenohSettings(listen=(endpoint,))) as a:
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as a:
         pub = a.node("mapper").publisher("/map_pose", "geometry_msgs/msg/PoseStamped", LATCHED_QOS)
         pub.publish(pose_stamped_msg(2.0, Pose2(1.0, 2.0, 0.0)))
-        with Context(ZenohSettings(connect=(endpoint,))) as b:  # joins after the publication
+        with Context(ZenohSettings(connect=(endpoint,), router=None)) as b:  # joins after the publication
             sub = b.node("late").subscription("/map_pose", "geometry_msgs/msg/PoseStamped", LATCHED_QOS)
             first = sub.wait(timeout=10.0)
             assert first is not None and first.stamp == 2.0
@@ -81,18 +81,24 @@ def test_stale_messages_are_dropped_and_late_joiners_get_latched_ones() -> None:
             assert sub.stale == 1
 
 
+def _set_bool_server(req):
+    T = typestore().types
+    return T["std_srvs/srv/SetBool_Response"](success=not req.data, message=f"was {req.data}")
+
+
 def test_services_answer_and_a_missing_one_is_reported() -> None:
     T = typestore().types
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with Context(ZenohSettings(listen=(endpoint,))) as a, Context(ZenohSettings(connect=(endpoint,))) as b:
-        a.node("server").service("/shout", "std_msgs/msg/String", "std_msgs/msg/String",
-                                 lambda req: T["std_msgs/msg/String"](data=req.data.upper()))
-        client = b.node("caller").client("/shout", "std_msgs/msg/String", "std_msgs/msg/String")
-        assert b.wait_for("SS", "/shout", 10.0)
-        assert client.call(T["std_msgs/msg/String"](data="hello"), timeout=5.0).data == "HELLO"
-        nobody = b.node("caller2").client("/nobody", "std_msgs/msg/String", "std_msgs/msg/String")
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as a, \
+            Context(ZenohSettings(connect=(endpoint,), router=None)) as b:
+        a.node("server").service("/flip", "std_srvs/srv/SetBool", _set_bool_server)
+        client = b.node("caller").client("/flip", "std_srvs/srv/SetBool")
+        assert b.wait_for("SS", "/flip", 10.0)
+        reply = client.call(T["std_srvs/srv/SetBool_Request"](data=True), timeout=5.0)
+        assert (reply.success, reply.message) == (False, "was True")
+        nobody = b.node("caller2").client("/nobody", "std_srvs/srv/SetBool")
         with pytest.raises(NodeUnavailable):
-            nobody.call(T["std_msgs/msg/String"](data="x"), timeout=0.3)
+            nobody.call(T["std_srvs/srv/SetBool_Request"](data=True), timeout=0.3)
 
 
 def test_settings_default_to_loopback_and_refuse_bad_endpoints() -> None:
@@ -100,7 +106,7 @@ def test_settings_default_to_loopback_and_refuse_bad_endpoints() -> None:
     assert s.loopback_only and s.zenoh_json()["scouting"]["multicast"]["enabled"] is False
     assert not ZenohSettings(listen=("tcp/0.0.0.0:7447",)).loopback_only
     for bad in ({"listen": ("127.0.0.1:7447",)}, {"connect": "tcp/127.0.0.1:1"}, {"domain_id": 300},
-                {"namespace": "bad name"}):
+                {"namespace": "bad name"}, {"router": "localhost:7447"}):
         with pytest.raises(BadInput):
             ZenohSettings(**bad)
 
@@ -117,13 +123,13 @@ def test_a_server_that_answers_too_late_is_unavailable_not_an_error() -> None:
     # caller (e.g. the mission waiting out a SLAM restart) must see NodeUnavailable
     T = typestore().types
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    with Context(ZenohSettings(listen=(endpoint,))) as a, Context(ZenohSettings(connect=(endpoint,))) as b:
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as a, Context(ZenohSettings(connect=(endpoint,), router=None)) as b:
         def slow(req):
             time.sleep(1.0)
-            return T["std_msgs/msg/String"](data="late")
+            return T["std_srvs/srv/Trigger_Response"](success=True, message="late")
 
-        a.node("server").service("/slow", "std_msgs/msg/String", "std_msgs/msg/String", slow)
-        client = b.node("caller").client("/slow", "std_msgs/msg/String", "std_msgs/msg/String")
+        a.node("server").service("/slow", "std_srvs/srv/Trigger", slow)
+        client = b.node("caller").client("/slow", "std_srvs/srv/Trigger")
         assert b.wait_for("SS", "/slow", 10.0)
         with pytest.raises(NodeUnavailable):
-            client.call(T["std_msgs/msg/String"](data="x"), timeout=0.4)
+            client.call(T["std_srvs/srv/Trigger_Request"](), timeout=0.4)

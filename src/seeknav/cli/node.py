@@ -9,9 +9,11 @@
   mission     the landmark mission over the robot, slam and recognizer nodes
 
 Key expressions and liveliness tokens are rmw_zenoh's, so ROS 2 nodes on rmw_zenoh_cpp in
-the same domain see these topics. By default a node listens on loopback only (a free port)
-with multicast scouting off: give --listen and --connect to join nodes on other machines, or
---connect tcp/127.0.0.1:7447 to use an rmw_zenohd router. A node stops on Ctrl-C or SIGTERM.
+the same domain see these topics. Like rmw_zenoh, a node connects to the Zenoh router at
+tcp/localhost:7447 (ros2 run rmw_zenoh_cpp rmw_zenohd) unless --router says another one or
+--peer says none (peer mode: only --listen and --connect, what seeknav launch uses). It listens
+on loopback only (a free port) with multicast scouting off unless --listen says otherwise.
+A node stops on Ctrl-C or SIGTERM.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import threading
 from pathlib import Path
 
 from seeknav.cli.common import add_seed, describe
+from seeknav.nodes.transport import ROUTER  # zenoh itself loads only when a node runs
 
 NODES = ("robot", "slam", "recognizer", "planner", "mission")
 
@@ -32,7 +35,12 @@ def add_zenoh_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help="listen on this endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: loopback, any port)")
     g.add_argument("--connect", action="append", metavar="ENDPOINT", default=[],
-                   help="connect to this endpoint (another node or a router; repeatable)")
+                   help="connect to this endpoint too (another node or router; repeatable)")
+    mode = g.add_mutually_exclusive_group()
+    mode.add_argument("--router", metavar="ENDPOINT", default=ROUTER,
+                      help=f"the Zenoh router to connect to, as rmw_zenoh does (default {ROUTER})")
+    mode.add_argument("--peer", action="store_true",
+                      help="peer mode: no router, talk only to --connect and whoever connects to --listen")
     g.add_argument("--domain-id", type=int, default=0, help="ROS domain id, 0..232 (default 0)")
     g.add_argument("--namespace", default="", help="ROS namespace of the nodes, e.g. /robot1 (default none)")
     g.add_argument("--multicast-scouting", action="store_true",
@@ -43,7 +51,7 @@ def settings_from(args: argparse.Namespace):
     from seeknav.nodes.transport import ZenohSettings
 
     return ZenohSettings(listen=tuple(args.listen or ("tcp/127.0.0.1:0",)), connect=tuple(args.connect),
-                         domain_id=args.domain_id, namespace=args.namespace,
+                         router=None if args.peer else args.router, domain_id=args.domain_id, namespace=args.namespace,
                          multicast_scouting=args.multicast_scouting)
 
 

@@ -301,9 +301,23 @@ SEEKNAV_MSGS = {
 }
 
 
+# Services, as a .srv file holds them: (request fields, response fields). seeknav's own have the
+# fields of the messages of the same role, field for field, so that a handler may take and give
+# those messages (the CDR bytes are the same); std_srvs' are the standard ones.
+SERVICES = {
+    "seeknav_msgs/srv/Ekf": (SEEKNAV_MSGS["seeknav_msgs/msg/EkfRequest"], SEEKNAV_MSGS["seeknav_msgs/msg/EkfState"]),
+    "seeknav_msgs/srv/Recognize": (SEEKNAV_MSGS["seeknav_msgs/msg/RecognizeRequest"],
+                                   SEEKNAV_MSGS["seeknav_msgs/msg/RecognizeReply"]),
+    "std_srvs/srv/Empty": ("", ""),
+    "std_srvs/srv/Trigger": ("", "bool success\nstring message\n"),
+    "std_srvs/srv/SetBool": ("bool data\n", "bool success\nstring message\n"),
+}
+
+
 @lru_cache(maxsize=1)
 def typestore() -> "Typestore":
-    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types and seeknav_msgs.
+    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types, seeknav_msgs
+    and the services of :data:`SERVICES`.
 
     The message types used here are the same in every ROS 2 distro from Humble on. The
     vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them, and
@@ -319,7 +333,74 @@ def typestore() -> "Typestore":
                 missing.update(get_types_from_msg(text, name))
         if missing:
             store.register(missing)
+    _hash_char_as_uint8(store, "service_msgs/msg/ServiceEventInfo")
+    for name, (request, response) in SERVICES.items():
+        register_service(name, request, response, store=store)
     return store
+
+
+def _hash_char_as_uint8(store: "Typestore", msgtype: str) -> None:
+    """rosidl turns a .msg ``char`` into IDL ``uint8`` (so its type hash says UINT8); rosbags
+    keeps ``char``, which hashes differently. Same bytes on the wire."""
+    from rosbags.interfaces import Nodetype
+
+    def fix(desc: Any) -> Any:
+        if desc[0] == Nodetype.BASE and desc[1][0] == "char":
+            return (Nodetype.BASE, ("uint8", 0))
+        if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            return (desc[0], (fix(desc[1][0]), desc[1][1]))
+        return desc
+
+    consts, fields = store.fielddefs[msgtype]
+    store.fielddefs[msgtype] = (consts, [(name, fix(desc)) for name, desc in fields])
+
+
+def register_service(srvtype: str, request: str, response: str, *, store: "Typestore | None" = None) -> None:
+    """Add service ``pkg/srv/Name`` to the typestore from its .srv text (``request`` and
+    ``response``: the field lines above and below ``---``).
+
+    This registers ``Name_Request``, ``Name_Response``, ``Name_Event`` (rosidl's implicit
+    service event: ``service_msgs/ServiceEventInfo info``, at most one request and one
+    response) and ``pkg/srv/Name`` itself with the fields ``request_message``,
+    ``response_message`` and ``event_message``, which is what rosidl hashes into the service's
+    RIHS01 type hash (``rosidl_generator_type_description.add_srv``). A service already known
+    is left as it is.
+
+    Raises
+    ------
+    ValueError
+        ``srvtype`` is not ``pkg/srv/Name``.
+    """
+    from rosbags.interfaces import Nodetype
+    from rosbags.typesys import get_types_from_msg
+
+    store = typestore() if store is None else store
+    parts = srvtype.split("/")
+    if len(parts) != 3 or parts[1] != "srv" or not all(parts):
+        raise ValueError(f"a ROS 2 service type is package/srv/Name, got {srvtype!r}")
+    if srvtype in store.fielddefs:
+        return
+    package, _, name = parts
+    types: dict[str, Any] = {}
+    for suffix, text in (("_Request", request), ("_Response", response)):
+        # the parser names what it reads package/msg/...; the definitions are the same
+        (_, definition), = get_types_from_msg(text, f"{package}/msg/{name}{suffix}").items()
+        types[f"{srvtype}{suffix}"] = definition
+
+    def nested(typ: str) -> Any:
+        return (Nodetype.NAME, typ)
+
+    types[f"{srvtype}_Event"] = ([], [
+        ("info", nested("service_msgs/msg/ServiceEventInfo")),
+        ("request", (Nodetype.SEQUENCE, (nested(f"{srvtype}_Request"), 1))),
+        ("response", (Nodetype.SEQUENCE, (nested(f"{srvtype}_Response"), 1))),
+    ])
+    types[srvtype] = ([], [
+        ("request_message", nested(f"{srvtype}_Request")),
+        ("response_message", nested(f"{srvtype}_Response")),
+        ("event_message", nested(f"{srvtype}_Event")),
+    ])
+    store.register(types)
 
 
 def stamp_to_ns(stamp: float, *, what: str) -> int:

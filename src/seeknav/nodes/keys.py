@@ -12,7 +12,13 @@ domain finds seeknav's publishers and subscribes to them like to any other ROS 2
   (``SC``) token: the node's fields with its own entity id, then
   ``<mangled_name>/<dds_type_name>/<type_hash>/<qos>``.
 
-A *mangled* name has every ``/`` replaced by ``%``, and an empty one is ``%``. The QoS chunk is
+A *mangled* name has every ``/`` replaced by ``%``, and an empty one is ``%``; a namespace is
+first made absolute as ROS does (``robot1``, ``/robot1/`` -> ``/robot1`` -> ``%robot1``; none ->
+``/`` -> ``%``). A service's key and tokens carry the *service* type and its hash
+(``pkg::srv::dds_::Name_/<hash of pkg/srv/Name>``), not its request's. Every entity's GID is the
+XXH3-128 hash of its liveliness token (:func:`entity_gid`), as rmw_zenoh's
+``liveliness_utils.cpp`` computes it, so the GID a message carries is the one ``ros2 topic info
+-v`` shows for its publisher. The QoS chunk is
 ``rmw_zenoh``'s compact form ``R:D:H,depth:deadline_s,deadline_ns:lifespan_s,lifespan_ns:L,lease_s,lease_ns``,
 each field left empty when it equals rmw_zenoh's default (reliable, volatile, keep-last 42,
 infinite durations, automatic liveliness).
@@ -34,6 +40,8 @@ __all__ = [
     "LATCHED_QOS",
     "mangle",
     "demangle",
+    "normalize_namespace",
+    "entity_gid",
     "fully_qualified_name",
     "dds_type_name",
     "type_hash",
@@ -112,8 +120,35 @@ def mangle(name: str) -> str:
 
 
 def demangle(chunk: str) -> str:
-    """The inverse of :func:`mangle`."""
-    return "" if chunk == "%" else chunk.replace("%", "/")
+    """``%robot1%cmd_vel`` -> ``/robot1/cmd_vel``, ``%`` -> ``/`` (rmw_zenoh's ``demangle_name``)."""
+    return chunk.replace("%", "/")
+
+
+def normalize_namespace(namespace: str) -> str:
+    """A namespace as rcl gives it to rmw: absolute, no trailing ``/`` (``robot1`` and
+    ``/robot1/`` -> ``/robot1``; ``""`` -> ``/``).
+
+    Raises
+    ------
+    ValueError
+        Not a valid ROS 2 namespace.
+    """
+    ns = str(namespace).strip("/")
+    if ns and (not _NAME.match(ns) or "//" in ns):
+        raise ValueError(f"invalid ROS 2 namespace {namespace!r}")
+    return f"/{ns}"
+
+
+def entity_gid(token: str) -> bytes:
+    """The 16-byte GID rmw_zenoh gives the entity of liveliness ``token``.
+
+    ``liveliness_utils.cpp`` hashes the whole token with XXH3-128 and copies the ``low64`` then
+    the ``high64`` half into the GID, each in the machine's (little-endian) byte order: the
+    little-endian bytes of the 128-bit hash.
+    """
+    import xxhash
+
+    return xxhash.xxh3_128_intdigest(str(token).encode()).to_bytes(16, "little")
 
 
 def fully_qualified_name(name: str, namespace: str = "") -> str:
@@ -127,17 +162,19 @@ def fully_qualified_name(name: str, namespace: str = "") -> str:
     """
     if not name or name == "/":
         raise ValueError(f"not a topic name: {name!r}")
-    for what, value in (("name", name.strip("/")), ("namespace", namespace.strip("/"))):
-        if value and (not _NAME.match(value) or "//" in value):
-            raise ValueError(f"invalid ROS 2 {what} {value!r}")
+    value = name.strip("/")
+    if not _NAME.match(value) or "//" in value:
+        raise ValueError(f"invalid ROS 2 name {value!r}")
+    ns = normalize_namespace(namespace)
     if name.startswith("/"):
         return name
-    ns = namespace.strip("/")
-    return f"/{ns}/{name}" if ns else f"/{name}"
+    return f"{ns}/{name}" if ns != "/" else f"/{name}"
 
 
 def dds_type_name(msgtype: str) -> str:
-    """``sensor_msgs/msg/LaserScan`` -> ``sensor_msgs::msg::dds_::LaserScan_`` (the DDS name of a CDR type)."""
+    """``sensor_msgs/msg/LaserScan`` -> ``sensor_msgs::msg::dds_::LaserScan_`` (the DDS name of a
+    CDR type); a service ``std_srvs/srv/Trigger`` -> ``std_srvs::srv::dds_::Trigger_`` (rmw_zenoh's
+    name for it: its response type's DDS name without ``Response_``)."""
     parts = msgtype.split("/")
     if len(parts) != 3 or not all(parts):
         raise ValueError(f"a ROS 2 type name is package/msg/Name, got {msgtype!r}")
@@ -146,34 +183,37 @@ def dds_type_name(msgtype: str) -> str:
 
 
 def type_hash(msgtype: str) -> str:
-    """The REP-2016 ``RIHS01_...`` hash of a message type, as rosidl generates it."""
+    """The REP-2016 ``RIHS01_...`` hash of a message or service type, as rosidl generates it."""
     from seeknav.io.ros_msgs import typestore
 
     return typestore().hash_rihs01(msgtype)
 
 
 def topic_key(domain_id: int, name: str, msgtype: str) -> str:
-    """The data key expression of topic ``name`` (fully qualified) carrying ``msgtype``."""
+    """The data key expression of topic ``name`` (fully qualified) carrying ``msgtype``, or of a
+    service ``name`` of type ``pkg/srv/Name``."""
     _check_domain(domain_id)
     return f"{domain_id}/{name.lstrip('/')}/{dds_type_name(msgtype)}/{type_hash(msgtype)}"
 
 
 def node_token(domain_id: int, session_id: str, node_id: int, name: str, namespace: str = "",
                enclave: str = "") -> str:
-    """The liveliness token of a node."""
+    """The liveliness token of a node (its namespace made absolute by :func:`normalize_namespace`)."""
     _check_domain(domain_id)
-    return f"{ADMIN_SPACE}/{domain_id}/{session_id}/{node_id}/{node_id}/NN/{mangle(enclave)}/{mangle(namespace)}/{name}"
+    return (f"{ADMIN_SPACE}/{domain_id}/{session_id}/{node_id}/{node_id}/NN/{mangle(enclave)}/"
+            f"{mangle(normalize_namespace(namespace))}/{name}")
 
 
 def entity_token(domain_id: int, session_id: str, node_id: int, entity_id: int, kind: EntityKind, node_name: str,
                  topic: str, msgtype: str, qos: QosProfile, *, namespace: str = "", enclave: str = "") -> str:
     """The liveliness token of a publisher (``MP``), subscription (``MS``), service server
-    (``SS``) or client (``SC``) on the fully qualified ``topic``."""
+    (``SS``) or client (``SC``) on the fully qualified ``topic``; a service's ``msgtype`` is its
+    ``pkg/srv/Name``."""
     _check_domain(domain_id)
     if kind not in ("MP", "MS", "SS", "SC"):
         raise ValueError(f"entity kind must be MP, MS, SS or SC, got {kind!r}")
     return (f"{ADMIN_SPACE}/{domain_id}/{session_id}/{node_id}/{entity_id}/{kind}/{mangle(enclave)}/"
-            f"{mangle(namespace)}/{node_name}/{mangle(topic)}/{dds_type_name(msgtype)}/{type_hash(msgtype)}/"
+            f"{mangle(normalize_namespace(namespace))}/{node_name}/{mangle(topic)}/{dds_type_name(msgtype)}/{type_hash(msgtype)}/"
             f"{qos.chunk()}")
 
 

@@ -1,6 +1,6 @@
 """Launch the landmark mission as separate node processes on this machine (``seeknav launch demo``).
 
-Four processes, ``seeknav node robot|slam|recognizer|mission``, on loopback: the robot node
+Four processes, ``seeknav node robot|slam|recognizer|mission --peer``, on loopback: the robot node
 listens on a free port and the others connect to it (gossip scouting joins them to each
 other). The launcher watches ``/clock`` and can crash the SLAM node (SIGKILL) at a simulated
 time and start a new one after a pause, to show that the mission waits and goes on. When the
@@ -64,7 +64,8 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
     scen = load_scenario(scenario)
     run_seed = scen.seed if seed is None else int(seed)
     hub = f"tcp/127.0.0.1:{free_port()}"
-    common = ["--domain-id", str(domain_id), "--scenario", str(scenario), "--seed", str(run_seed)]
+    # peer mode: the nodes of one run find each other through the hub, not a router
+    common = ["--peer", "--domain-id", str(domain_id), "--scenario", str(scenario), "--seed", str(run_seed)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     procs: dict[str, subprocess.Popen] = {}
     files: list[Any] = []
@@ -88,7 +89,7 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
         start("slam", "--connect", hub)
         start("recognizer", "--connect", hub)
         mission = start("mission", "--connect", hub, "--out", str(out), "--max-time", str(max_time), "--quiet")
-        clock_ctx = Context(ZenohSettings(connect=(hub,), domain_id=domain_id))
+        clock_ctx = Context(ZenohSettings(connect=(hub,), router=None, domain_id=domain_id))
         clock = clock_ctx.node("launcher").subscription(P.CLOCK, "rosgraph_msgs/msg/Clock")
         killed = False
         sim_now = 0.0

@@ -22,8 +22,9 @@ topic                       type                                from
 seeknav's own (``seeknav_msgs``, see :data:`seeknav.io.ros_msgs.SEEKNAV_MSGS`): the lock-step
 pair ``/robot/step`` (``StepRequest``: the mission's commands of one tick and "let ``dt``
 pass") and ``/robot/status`` (``RobotStatus``: the tick's sensor data is out), the services
-``/slam/ekf`` (``EkfRequest`` -> ``EkfState``) and ``/recognizer/recognize``
-(``RecognizeRequest`` -> ``RecognizeReply``), and ``/slam/state`` (``EkfState``, latched).
+``/slam/ekf`` (``seeknav_msgs/srv/Ekf``: the fields of ``EkfRequest`` -> those of ``EkfState``)
+and ``/recognizer/recognize`` (``seeknav_msgs/srv/Recognize``: ``RecognizeRequest`` ->
+``RecognizeReply``), and ``/slam/state`` (``EkfState``, latched).
 
 Lock-step makes a multi-process run repeat an in-process one: the robot node publishes one
 tick's sensor data and then its status, and steps the simulation only when the mission's step
@@ -44,7 +45,8 @@ from seeknav.slam.observation import RangeBearing
 
 __all__ = [
     "CLOCK", "SCAN", "IMAGE", "CAMERA_INFO", "ODOM", "TF", "TF_STATIC", "SLAM_POSE", "DETECTIONS", "MAP",
-    "GOAL", "CMD_VEL", "PLAN", "ROBOT_STEP", "ROBOT_STATUS", "SLAM_SERVICE", "SLAM_STATE", "RECOGNIZE_SERVICE",
+    "GOAL", "CMD_VEL", "PLAN", "ROBOT_STEP", "ROBOT_STATUS", "SLAM_SERVICE", "SLAM_SRV", "SLAM_STATE", "RECOGNIZE_SERVICE",
+    "RECOGNIZE_SRV",
     "VELOCITY", "STEP", "STOP",
     "OP_STATE", "OP_RESET", "OP_PREDICT", "OP_UPDATE", "OP_RETIRE", "OP_RESTORE",
     "pose2d_msg", "pose_from_pose2d", "clock_msg", "command_msg", "range_bearing_msg", "range_bearing_from_msg",
@@ -69,6 +71,8 @@ ROBOT_STATUS = "/robot/status"
 SLAM_SERVICE = "/slam/ekf"
 SLAM_STATE = "/slam/state"
 RECOGNIZE_SERVICE = "/recognizer/recognize"
+SLAM_SRV = "seeknav_msgs/srv/Ekf"
+RECOGNIZE_SRV = "seeknav_msgs/srv/Recognize"
 
 VELOCITY, STEP, STOP = 0, 1, 2
 OP_STATE, OP_RESET, OP_PREDICT, OP_UPDATE, OP_RETIRE, OP_RESTORE = range(6)

@@ -96,8 +96,7 @@ def serve_recognizer(node: Node, service: RecognizerService, *, log=print, stop=
         return T["seeknav_msgs/msg/RecognizeReply"](header=req.header, sequence=req.sequence,
                                                     frame_found=image is not None, results=results)
 
-    node.service(P.RECOGNIZE_SERVICE, "seeknav_msgs/msg/RecognizeRequest", "seeknav_msgs/msg/RecognizeReply",
-                 handle)
+    node.service(P.RECOGNIZE_SERVICE, P.RECOGNIZE_SRV, handle)
     log(f"recognizer: serving {', '.join(service.recognizers)}")
     while not stop():
         time.sleep(0.05)
@@ -118,8 +117,7 @@ class RemoteLook:
     """
 
     def __init__(self, node: Node, *, timeout: float = 10.0) -> None:
-        self._client = node.client(P.RECOGNIZE_SERVICE, "seeknav_msgs/msg/RecognizeRequest",
-                                   "seeknav_msgs/msg/RecognizeReply")
+        self._client = node.client(P.RECOGNIZE_SERVICE, P.RECOGNIZE_SRV)
         self._T = typestore().types
         self.timeout = timeout
         self._seq = 0

@@ -95,7 +95,7 @@ def serve_slam(node: Node, *, log=print, stop: Callable[[], bool] = lambda: Fals
             pose_pub.publish(pose_stamped_msg(stamp, service.ekf.pose))
         return reply
 
-    node.service(P.SLAM_SERVICE, "seeknav_msgs/msg/EkfRequest", "seeknav_msgs/msg/EkfState", handle)
+    node.service(P.SLAM_SERVICE, P.SLAM_SRV, handle)
     log("slam: serving /slam/ekf")
     while not stop():
         time.sleep(0.05)
@@ -129,7 +129,7 @@ class RemoteSlam:
                  on_pause: Callable[[str], None] = lambda reason: None, on_resume: Callable[[], None] = lambda: None,
                  timeout: float = 1.0, give_up_after: float = 120.0) -> None:
         self._T = typestore().types
-        self._client = node.client(P.SLAM_SERVICE, "seeknav_msgs/msg/EkfRequest", "seeknav_msgs/msg/EkfState")
+        self._client = node.client(P.SLAM_SERVICE, P.SLAM_SRV)
         self._drift = float(drift_per_m)
         self._initial = initial_pose
         self._clock = clock

@@ -5,15 +5,27 @@ declare publishers, subscriptions, service servers and clients. Each of them ann
 with an rmw_zenoh liveliness token (:mod:`seeknav.nodes.keys`) and uses rmw_zenoh's key
 expressions, so ROS 2 tools on ``rmw_zenoh_cpp`` see seeknav's nodes and topics. Messages are
 CDR (the ``rosbags`` typestore of :mod:`seeknav.io.ros_msgs`) with rmw_zenoh's attachment:
-the sequence number and the source time (little-endian int64 each) and the publisher's
-16-byte GID.
+the sequence number and the source time (little-endian int64 each) and the sender's 16-byte
+GID, the XXH3-128 hash of its liveliness token (:func:`seeknav.nodes.keys.entity_gid`). Node
+and entity ids come from one counter per context, as in rmw_zenoh.
+
+A service is a Zenoh queryable on the service's key (type ``pkg::srv::dds_::Name_`` and the
+service's hash); a client queries it with target ``ALL_COMPLETE``, no consolidation, and an
+attachment (its sequence number, the time, its GID), and the server's reply carries the
+request's sequence number and client GID back, which rmw_zenoh's client needs to take it.
+
+Best effort is Zenoh's best-effort reliability on the publisher; every publisher drops
+rather than blocks when the network is congested (keep-last history, as rmw_zenoh).
 
 Durability ``transient_local`` is what rmw_zenoh does: an advanced publisher with a cache of
 ``depth`` samples and an advanced subscriber that queries it when it starts (or when the
 publisher appears later), so a node that starts late still gets the latest map.
 
-Nothing listens beyond loopback unless asked: :class:`ZenohSettings` defaults to listening on
-``tcp/127.0.0.1`` (a port the OS picks) with multicast scouting off.
+Like an rmw_zenoh session, a context connects to the Zenoh router on ``tcp/localhost:7447``
+(``ros2 run rmw_zenoh_cpp rmw_zenohd``) by default, so it joins the local ROS 2 system; with
+``router=None`` (peer mode, what seeknav's own launcher and tests use) it talks only to the
+endpoints it is given. Nothing listens beyond loopback unless asked: :class:`ZenohSettings`
+defaults to listening on ``tcp/127.0.0.1`` (a port the OS picks) with multicast scouting off.
 
 Examples
 --------
@@ -27,12 +39,11 @@ from __future__ import annotations
 import collections
 import ipaddress
 import itertools
-import os
 import re
 import struct
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
 from seeknav.errors import BadInput, SeeknavError
@@ -50,8 +61,12 @@ __all__ = [
     "Received",
     "encode_attachment",
     "decode_attachment",
+    "ROUTER",
     "zenoh_available",
 ]
+
+ROUTER = "tcp/localhost:7447"
+"""Where rmw_zenoh's sessions find their router (``DEFAULT_RMW_ZENOH_SESSION_CONFIG.json5``)."""
 
 _ENDPOINT = re.compile(r"^(tcp|udp|tls|quic)/(\[[0-9a-fA-F:.]+\]|[A-Za-z0-9.\-]+):(\d{1,5})$")
 
@@ -88,7 +103,12 @@ class ZenohSettings:
         Zenoh endpoints to listen on, ``proto/host:port`` (port 0: any free one). Default:
         loopback only.
     connect
-        Endpoints of other nodes (or a Zenoh router such as ``rmw_zenohd``) to connect to.
+        Endpoints of other nodes or routers to connect to, besides ``router``.
+    router
+        The Zenoh router to connect to, as rmw_zenoh does (default :data:`ROUTER`,
+        ``tcp/localhost:7447``, where ``rmw_zenohd`` listens). ``None``: peer mode, no router;
+        the session reaches only ``connect`` and whoever connects to ``listen``. A session
+        whose router is not running still opens (Zenoh keeps trying to reach it).
     domain_id
         The ROS domain (``ROS_DOMAIN_ID``), 0..232; nodes of different domains never talk.
     namespace
@@ -99,12 +119,14 @@ class ZenohSettings:
 
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
     connect: tuple[str, ...] = ()
+    router: str | None = ROUTER
     domain_id: int = 0
     namespace: str = ""
     multicast_scouting: bool = False
 
     def __post_init__(self) -> None:
-        for what, endpoints in (("listen", self.listen), ("connect", self.connect)):
+        router = () if self.router is None else (self.router,)
+        for what, endpoints in (("listen", self.listen), ("connect", self.connect), ("router", router)):
             if isinstance(endpoints, str):
                 raise BadInput(f"{what} must be a list of endpoints, got the string {endpoints!r}", field=f"--{what}")
             for e in endpoints:
@@ -115,8 +137,7 @@ class ZenohSettings:
         if not isinstance(self.domain_id, int) or not 0 <= self.domain_id <= 232:
             raise BadInput(f"the domain id must be an integer in 0..232, got {self.domain_id!r}", field="--domain-id")
         try:
-            if self.namespace:
-                keys.fully_qualified_name("x", self.namespace)
+            keys.normalize_namespace(self.namespace)
         except ValueError as err:
             raise BadInput(str(err), field="--namespace") from None
 
@@ -133,12 +154,18 @@ class ZenohSettings:
                 return False
         return not self.multicast_scouting and all(loop(e) for e in self.listen)
 
+    @property
+    def endpoints(self) -> tuple[str, ...]:
+        """What the session connects to: the router (if any), then ``connect``."""
+        router = () if self.router is None else (self.router,)
+        return router + tuple(e for e in self.connect if e != self.router)
+
     def zenoh_json(self) -> dict[str, Any]:
         """The Zenoh configuration (peer mode, gossip scouting on, multicast as set, timestamps on)."""
         return {
             "mode": "peer",
             "listen": {"endpoints": list(self.listen)},
-            "connect": {"endpoints": list(self.connect)},
+            "connect": {"endpoints": list(self.endpoints)},
             "scouting": {"multicast": {"enabled": bool(self.multicast_scouting)}, "gossip": {"enabled": True}},
             # the advanced (transient-local) publishers order their cache by timestamp
             "timestamping": {"enabled": True},
@@ -183,7 +210,7 @@ class Context:
         self.settings = settings or ZenohSettings()
         self.session = zenoh.open(self.settings.zenoh_config())
         self.session_id = str(self.session.zid())
-        self._node_ids = itertools.count()
+        self._ids = itertools.count()  # rmw_zenoh's context-wide next_entity_id: nodes and entities
         self._nodes: list[Node] = []  # a node lives (and its tokens stay declared) as long as its context
         self._closed = False
 
@@ -195,9 +222,13 @@ class Context:
 
     def node(self, name: str) -> "Node":
         """A node named ``name`` in the settings' namespace."""
-        node = Node(self, name, next(self._node_ids))
+        node = Node(self, name, self.next_id())
         self._nodes.append(node)
         return node
+
+    def next_id(self) -> int:
+        """The next id of a node or entity of this context (0, 1, 2, ...)."""
+        return next(self._ids)
 
     def graph(self, timeout: float = 1.0) -> list[keys.TokenInfo]:
         """Every entity of this domain alive now (from their liveliness tokens)."""
@@ -269,7 +300,6 @@ class Node:
         self.context = context
         self.name = name
         self.node_id = node_id
-        self._entity_ids = itertools.count(node_id * 1000 + 10)
         s = context.settings
         self._token = context.session.liveliness().declare_token(
             keys.node_token(s.domain_id, context.session_id, node_id, name, s.namespace))
@@ -277,18 +307,18 @@ class Node:
 
     @property
     def namespace(self) -> str:
-        return self.context.settings.namespace
+        """The node's namespace, absolute (``/`` when none)."""
+        return keys.normalize_namespace(self.context.settings.namespace)
 
     def resolve(self, topic: str) -> str:
         return keys.fully_qualified_name(topic, self.namespace)
 
-    def _announce(self, kind: keys.EntityKind, topic: str, msgtype: str, qos: QosProfile) -> tuple[int, Any]:
+    def _announce(self, kind: keys.EntityKind, topic: str, msgtype: str, qos: QosProfile) -> tuple[bytes, Any]:
+        """Declare the liveliness token of a new entity; returns its GID and the token."""
         s = self.context.settings
-        eid = next(self._entity_ids)
-        token = self.context.session.liveliness().declare_token(keys.entity_token(
-            s.domain_id, self.context.session_id, self.node_id, eid, kind, self.name, topic, msgtype, qos,
-            namespace=s.namespace))
-        return eid, token
+        key = keys.entity_token(s.domain_id, self.context.session_id, self.node_id, self.context.next_id(), kind,
+                                self.name, topic, msgtype, qos, namespace=s.namespace)
+        return keys.entity_gid(key), self.context.session.liveliness().declare_token(key)
 
     def publisher(self, topic: str, msgtype: str, qos: QosProfile = DEFAULT_QOS) -> "Publisher":
         """A publisher of ``msgtype`` messages on ``topic`` (resolved in the namespace)."""
@@ -304,17 +334,30 @@ class Node:
         self._entities.append(sub)
         return sub
 
-    def service(self, name: str, request_type: str, reply_type: str, handler: Callable[[Any], Any]) -> Any:
-        """Serve ``name``: each request (a ``request_type`` message) gets ``handler(request)``
-        (a ``reply_type`` message) back. The handler runs on Zenoh's thread, one call at a time."""
+    def service(self, name: str, srvtype: str, handler: Callable[[Any], Any]) -> Any:
+        """Serve ``name``, a ``pkg/srv/Name`` service: each request (a ``Name_Request``) gets
+        ``handler(request)`` (a ``Name_Response``, or a message with its fields) back. The
+        handler runs on Zenoh's thread, one call at a time.
+
+        The reply's attachment is the request's sequence number and client GID with the
+        server's time, as rmw_zenoh's ``ServiceData::send_response`` makes it; a request
+        without an rmw_zenoh attachment gets an error reply (rmw_zenoh's servers drop it).
+        """
         from seeknav.io.ros_msgs import typestore
 
         fqn = self.resolve(name)
         store = typestore()
-        key = keys.topic_key(self.context.settings.domain_id, fqn, request_type)
+        request_type, reply_type = _service_types(srvtype)
+        key = keys.topic_key(self.context.settings.domain_id, fqn, srvtype)
         lock = threading.Lock()
 
         def on_query(query: Any) -> None:
+            try:
+                sequence, _, client_gid = decode_attachment(
+                    bytes(query.attachment.to_bytes()) if query.attachment is not None else b"")
+            except ValueError as err:
+                query.reply_err(f"{fqn}: a request needs rmw_zenoh's attachment: {err}")
+                return
             payload = query.payload
             try:
                 request = store.deserialize_cdr(bytes(payload.to_bytes()) if payload is not None else b"",
@@ -328,19 +371,31 @@ class Node:
                 except Exception as err:  # noqa: BLE001 - the client gets the reason
                     query.reply_err(f"{type(err).__name__}: {err}")
                     return
-            query.reply(key, bytes(store.serialize_cdr(reply, reply_type)))
+            query.reply(key, bytes(store.serialize_cdr(reply, reply_type)),
+                        attachment=encode_attachment(sequence, time.time_ns(), client_gid))
 
         queryable = self.context.session.declare_queryable(key, on_query, complete=True)
         # The token goes out after the queryable: a client that waits for the token must find
         # the queryable routed when it calls.
-        _, token = self._announce("SS", fqn, request_type, DEFAULT_QOS)
+        _, token = self._announce("SS", fqn, srvtype, DEFAULT_QOS)
         self._entities.append((queryable, token))
         return queryable
 
-    def client(self, name: str, request_type: str, reply_type: str) -> "ServiceClient":
-        client = ServiceClient(self, self.resolve(name), request_type, reply_type)
+    def client(self, name: str, srvtype: str) -> "ServiceClient":
+        """A client of service ``name`` of type ``pkg/srv/Name``."""
+        client = ServiceClient(self, self.resolve(name), srvtype)
         self._entities.append(client)
         return client
+
+
+def _service_types(srvtype: str) -> tuple[str, str]:
+    """``(Name_Request, Name_Response)`` of service ``pkg/srv/Name``, which the typestore must know."""
+    from seeknav.io.ros_msgs import typestore
+
+    parts = str(srvtype).split("/")
+    if len(parts) != 3 or parts[1] != "srv" or f"{srvtype}_Request" not in typestore().fielddefs:
+        raise BadInput(f"not a registered ROS 2 service type (pkg/srv/Name): {srvtype!r}", field="service type")
+    return f"{srvtype}_Request", f"{srvtype}_Response"
 
 
 class Publisher:
@@ -353,15 +408,20 @@ class Publisher:
         self._store = typestore()
         session = node.context.session
         self.key = keys.topic_key(node.context.settings.domain_id, topic, msgtype)
+        zenoh = _import_zenoh()
+        # rmw_zenoh's PublisherData: best effort or reliable as the QoS says; drop, never
+        # block, on congestion (the history is keep-last)
+        options = dict(reliability=zenoh.Reliability.BEST_EFFORT if qos.reliability == "best_effort"
+                       else zenoh.Reliability.RELIABLE, congestion_control=zenoh.CongestionControl.DROP)
         if qos.transient_local:
             import zenoh.ext as zext
 
             self._pub = zext.declare_advanced_publisher(
-                session, self.key, cache=zext.CacheConfig(max_samples=qos.depth), publisher_detection=True)
+                session, self.key, cache=zext.CacheConfig(max_samples=qos.depth), publisher_detection=True,
+                **options)
         else:
-            self._pub = session.declare_publisher(self.key)
-        self._eid, self._token = node._announce("MP", topic, msgtype, qos)
-        self.gid = os.urandom(16)
+            self._pub = session.declare_publisher(self.key, **options)
+        self.gid, self._token = node._announce("MP", topic, msgtype, qos)
         self.sequence = 0
 
     def publish(self, msg: Any) -> bytes:
@@ -369,6 +429,11 @@ class Publisher:
         raw = self._store.serialize_cdr(msg, self.msgtype)
         self.publish_raw(raw)
         return raw
+
+    @property
+    def reliability(self) -> Any:
+        """The Zenoh reliability the publisher sends with (``zenoh.Reliability``)."""
+        return self._pub.reliability
 
     def publish_raw(self, raw: bytes) -> None:
         self.sequence += 1
@@ -407,7 +472,7 @@ class Subscription:
                 history=zext.HistoryConfig(detect_late_publishers=True, max_samples=qos.depth))
         else:
             self._sub = session.declare_subscriber(self.key, self._on_sample)
-        self._eid, self._token = node._announce("MS", topic, msgtype, qos)
+        self.gid, self._token = node._announce("MS", topic, msgtype, qos)
 
     def _on_sample(self, sample: Any) -> None:
         now = time.time_ns()
@@ -465,23 +530,22 @@ class Subscription:
 _ZENOH_TIMEOUT = "Timeout"  # the error reply Zenoh itself gives a query that no queryable answered in time
 
 
-@dataclass(slots=True)
 class ServiceClient:
-    """Calls one service (see :meth:`Node.client`)."""
+    """Calls one service (see :meth:`Node.client`), the way rmw_zenoh's ``ClientData`` does:
+    a Zenoh get on the service's key with target ``ALL_COMPLETE``, consolidation ``NONE``
+    (every reply as it comes) and the attachment (sequence number from 1, the time, the
+    client's GID); a reply counts only with the attachment of that request."""
 
-    node: Node
-    name: str
-    request_type: str
-    reply_type: str
-    key: str = field(init=False)
-    _token: Any = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        self.key = keys.topic_key(self.node.context.settings.domain_id, self.name, self.request_type)
-        _, self._token = self.node._announce("SC", self.name, self.request_type, DEFAULT_QOS)
+    def __init__(self, node: Node, name: str, srvtype: str) -> None:
+        self.node, self.name, self.srvtype = node, name, srvtype
+        self.request_type, self.reply_type = _service_types(srvtype)
+        self.key = keys.topic_key(node.context.settings.domain_id, name, srvtype)
+        self.gid, self._token = node._announce("SC", name, srvtype, DEFAULT_QOS)
+        self.sequence = 0
+        self._lock = threading.Lock()
 
     def call(self, request: Any, *, timeout: float = 2.0) -> Any:
-        """Send ``request`` and return the reply.
+        """Send ``request`` (a ``Name_Request``, or a message with its fields) and return the reply.
 
         Raises
         ------
@@ -492,15 +556,25 @@ class ServiceClient:
         """
         from seeknav.io.ros_msgs import typestore
 
+        zenoh = _import_zenoh()
         store = typestore()
         payload = bytes(store.serialize_cdr(request, self.request_type))
         deadline = time.monotonic() + timeout
         # A query that no queryable matches ends at once with no reply; that happens while a
         # server's declaration is still on its way (a node just started or restarted), so the
-        # call asks again until its time is up.
+        # call asks again (a new request, a new sequence number) until its time is up.
         while (left := deadline - time.monotonic()) > 0.005:
-            for reply in self.node.context.session.get(self.key, payload=payload, timeout=max(left, 0.05)):
+            with self._lock:
+                self.sequence += 1
+                sequence = self.sequence
+            replies = self.node.context.session.get(
+                self.key, payload=payload, attachment=encode_attachment(sequence, time.time_ns(), self.gid),
+                target=zenoh.QueryTarget.ALL_COMPLETE, consolidation=zenoh.ConsolidationMode.NONE,
+                timeout=max(left, 0.05))
+            for reply in replies:
                 if reply.ok is not None:
+                    if not _answers(reply.ok, sequence, self.gid):
+                        continue  # not an rmw_zenoh reply to this request
                     return store.deserialize_cdr(bytes(reply.ok.payload.to_bytes()), self.reply_type)
                 reason = bytes(reply.err.payload.to_bytes()).decode(errors="replace")
                 if reason == _ZENOH_TIMEOUT:  # Zenoh's own: a server was routed but did not answer in time
@@ -508,3 +582,14 @@ class ServiceClient:
                 raise SeeknavError(f"{self.name}: {reason}")
             time.sleep(min(0.02, max(deadline - time.monotonic(), 0.0)))
         raise NodeUnavailable(f"{self.name}: no answer within {timeout:g} s (is its node running?)")
+
+
+def _answers(sample: Any, sequence: int, gid: bytes) -> bool:
+    """Whether a reply sample carries the attachment of request ``sequence`` of client ``gid``."""
+    if sample.attachment is None:
+        return False
+    try:
+        seq, _, client_gid = decode_attachment(bytes(sample.attachment.to_bytes()))
+    except ValueError:
+        return False
+    return seq == sequence and client_gid == gid
