@@ -4,6 +4,8 @@ import sys
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from seeknav.cli.main import COMMANDS, main
 from seeknav.io.ros2bag import Ros2BagReader
@@ -34,6 +36,17 @@ def test_sim_records_a_bag_pictures_and_trajectories(tmp_path, capsys):
     assert topics["/scan"].msgtype == "sensor_msgs/msg/LaserScan" and topics["/scan"].count == 30
     assert topics["/odom"].count == 30 and topics["/camera/image_raw"].count == 15
     assert "/tf_static" in topics and "/ground_truth/pose" in topics
+    with AnyReader([out / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        statics, scans = set(), []
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/tf_static":
+                msg = reader.deserialize(raw, conn.msgtype)
+                statics |= {(t.header.frame_id, t.child_frame_id) for t in msg.transforms}
+            elif conn.topic == "/scan":
+                scans.append(reader.deserialize(raw, conn.msgtype))
+    # the images' frame (camera_optical) hangs off the camera frame; the URG-04LX turns once in 0.1 s
+    assert statics == {("base_link", "laser"), ("base_link", "camera"), ("camera", "camera_optical")}
+    assert all(s.scan_time == pytest.approx(0.1) and s.time_increment == pytest.approx(0.1 / 1024) for s in scans)
     stamps, poses = read_tum(out / "truth.tum")
     assert len(poses) == 31 and np.all(np.diff(stamps) > 0)
     # a rerun into the same folder is safe and, with the same seed, gives the same run

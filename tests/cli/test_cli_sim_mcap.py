@@ -21,6 +21,7 @@ def test_sim_writes_an_mcap_with_foxglove_schemas(tmp_path, capsys):
     assert topics["/scan"].schema == "foxglove.LaserScan" and topics["/scan"].count == report["scans"]
     assert topics["/camera/image_raw"].schema == "foxglove.RawImage"
     assert topics["/camera/image_raw"].count == report["frames"]
-    assert topics["/tf"].schema == "foxglove.FrameTransform" and topics["/tf"].count == 2 + report["scans"]
+    # base_link -> laser, base_link -> camera, camera -> camera_optical, then odom -> base_link per scan
+    assert topics["/tf"].schema == "foxglove.FrameTransform" and topics["/tf"].count == 3 + report["scans"]
     assert topics["/ground_truth/trajectory"].schema == "foxglove.PosesInFrame"
     assert not [p for p in out.iterdir() if p.name.startswith(".")]

@@ -505,3 +505,31 @@ def test_message_that_makes_no_valid_scan_raises_bad_input(tmp_path: Path) -> No
         list(read_ros2_bag(path))
     assert info.value.field == "/scan"
     assert str(path) in str(info.value)
+
+
+def test_static_frames_put_the_optical_frame_as_rep_103_says(tmp_path: Path) -> None:
+    from scipy.spatial.transform import Rotation
+
+    from seeknav.io.ros_msgs import static_frames
+    from seeknav.sensors.camera import CameraMount
+
+    mount = CameraMount(x=0.05, y=0.02, z=0.5, yaw=0.3, pitch=0.4)
+    frames = static_frames(Pose2(0.1, 0.0, 0.0), laser_z=0.3, camera_mount=mount)
+    with Ros2BagWriter(tmp_path / "bag") as bag:
+        for parent, child, pose, z, rotation in frames:
+            bag.write_tf_static(0.0, parent, child, pose, z=z, rotation=rotation)
+    with AnyReader([tmp_path / "bag"], default_typestore=TYPESTORE) as reader:
+        got = {}
+        for conn, _, raw in reader.messages():
+            for ts in reader.deserialize(raw, conn.msgtype).transforms:
+                got[(ts.header.frame_id, ts.child_frame_id)] = ts.transform
+    assert set(got) == {("base_link", "laser"), ("base_link", "camera"), ("camera", "camera_optical")}
+    q = got[("camera", "camera_optical")].rotation
+    r = Rotation.from_quat([q.x, q.y, q.z, q.w])
+    # the optical frame's z looks forward (camera x), its x to the right (-y), its y down (-z)
+    np.testing.assert_allclose(r.apply(np.eye(3)), [[0, -1, 0], [0, 0, -1], [1, 0, 0]], atol=1e-12)
+    # base_link -> camera -> camera_optical is the camera model's own base_R_optical
+    c = got[("base_link", "camera")]
+    base_r_camera = Rotation.from_quat([c.rotation.x, c.rotation.y, c.rotation.z, c.rotation.w])
+    np.testing.assert_allclose((base_r_camera * r).as_matrix(), mount.base_R_optical, atol=1e-12)
+    assert (c.translation.x, c.translation.y, c.translation.z) == pytest.approx((0.05, 0.02, 0.5))

@@ -258,3 +258,19 @@ def test_a_rotated_map_origin_is_bad_input(tmp_path):
     with pytest.raises(BadInput, match="rotated map origin") as info:
         list(read_ros2_bag(path, maps=True))
     assert info.value.field == "/map"
+
+
+def test_a_map_is_offered_transient_local_so_rosbag2_replays_it_latched(tmp_path):
+    import yaml
+
+    grid = OccupancyGrid(resolution=0.05, origin=(0.0, 0.0), shape=(4, 5))
+    with Ros2BagWriter(tmp_path / "bag") as bag:
+        bag.write_occupancy_grid("/map", 1.0, grid)
+        bag.write_path("/plan", 1.0, [Pose2(0.0, 0.0, 0.0)])
+    # rosbag2's metadata.yaml: each topic's offered_qos_profiles, which `ros2 bag play` offers
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+           for t in meta["topics_with_message_count"]}
+    (map_qos,) = qos["/map"]
+    assert (map_qos["durability"], map_qos["reliability"]) == ("transient_local", "reliable")
+    assert qos["/plan"] == []  # other topics keep the player's default (volatile)

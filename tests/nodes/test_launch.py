@@ -100,8 +100,12 @@ def test_a_realtime_robot_node_drives_by_cmd_vel(tmp_path: Path) -> None:
             node = ctx.node("teleop")
             cmd = node.publisher(P.CMD_VEL, "geometry_msgs/msg/Twist")
             odom = node.subscription(P.ODOM, "nav_msgs/msg/Odometry", drop_stale=False)
+            scans = node.subscription(P.SCAN, "sensor_msgs/msg/LaserScan", drop_stale=False)
+            static = node.subscription(P.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS)
             first = odom.wait(timeout=60.0)
             assert first is not None
+            statics = static.wait(timeout=10.0)
+            scan = scans.wait(timeout=10.0)
             end = time.monotonic() + 3.0
             while time.monotonic() < end:
                 cmd.publish(twist)
@@ -114,6 +118,10 @@ def test_a_realtime_robot_node_drives_by_cmd_vel(tmp_path: Path) -> None:
         if robot.poll() is None:
             robot.kill()
     assert last is not None
+    # one latched message with every static frame, the optical one included; the laser's timing
+    frames = {(t.header.frame_id, t.child_frame_id) for t in statics.msg.transforms}
+    assert {("base_link", "laser"), ("camera", "camera_optical")} <= frames
+    assert scan.msg.scan_time > 0 and 0 < scan.msg.time_increment < scan.msg.scan_time / len(scan.msg.ranges)
     p0, p1 = first.msg.pose.pose.position, last.msg.pose.pose.position
     assert math.hypot(p1.x - p0.x, p1.y - p0.y) > 0.3  # about 0.3 m/s for about 3 s (odometry, with noise)
     truth = json.loads((tmp_path / "truth.json").read_text())["truth_path"]

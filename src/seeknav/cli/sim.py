@@ -84,6 +84,7 @@ def record_scenario(
     from seeknav.io.atomic import atomic_path, write_json_atomic
     from seeknav.io.foxglove import FoxgloveMcapWriter, foxglove_available
     from seeknav.io.ros2bag import Ros2BagWriter
+    from seeknav.io.ros_msgs import static_frames
     from seeknav.io.tum import write_tum
     from seeknav.sim.scenario import load_scenario
     from seeknav.sim.script import ScriptRunner
@@ -112,14 +113,12 @@ def record_scenario(
     fox = FoxgloveMcapWriter(out / "run.mcap") if foxglove_available() else None
     with Ros2BagWriter(out / "bag", overwrite=True) as bag, fox or contextlib.nullcontext(), \
             progress(limit, f"sim {scenario.name}", enabled=show_progress) as update:
-        bag.write_tf_static(0.0, "base_link", "laser", robot.base_T_laser, z=cfg.laser.height)
-        if fox:
-            fox.write_transform("/tf", 0.0, "base_link", "laser", robot.base_T_laser, z=cfg.laser.height)
-        if camera and robot.camera is not None:
-            m = robot.camera.mount
-            bag.write_tf_static(0.0, "base_link", "camera", m.planar(), z=m.z)
+        mount = robot.camera.mount if camera and robot.camera is not None else None
+        for parent, child, pose, z, rotation in static_frames(robot.base_T_laser, laser_z=cfg.laser.height,
+                                                              camera_mount=mount):
+            bag.write_tf_static(0.0, parent, child, pose, z=z, rotation=rotation)
             if fox:
-                fox.write_transform("/tf", 0.0, "base_link", "camera", m.planar(), z=m.z)
+                fox.write_transform("/tf", 0.0, parent, child, pose, z=z, rotation=rotation)
         expected = 0
         while sim.time < limit - 1e-9:
             status = runner.tick(robot)
@@ -137,7 +136,8 @@ def record_scenario(
             odom_poses.append(odom.odom_T_base)
             scan = robot.latest_scan()
             if scan is not None:
-                bag.write_scan(TOPICS["scan"], scan)
+                bag.write_scan(TOPICS["scan"], scan, time_increment=cfg.laser.spec.time_increment,
+                               scan_time=cfg.laser.spec.scan_time)
                 if fox:
                     fox.write_scan(TOPICS["scan"], scan)
                 counts["scans"] += 1

@@ -337,11 +337,12 @@ class FoxgloveMcapWriter:
         self._write(topic, msg, ns)
 
     def write_transform(self, topic: str, stamp: float, parent: str, child: str, parent_T_child: Pose2, *,
-                        z: float = 0.0) -> None:
-        """A ``foxglove.FrameTransform``: where ``child`` sits in ``parent`` (``/tf`` by convention)."""
+                        z: float = 0.0, rotation: tuple[float, float, float, float] | None = None) -> None:
+        """A ``foxglove.FrameTransform``: where ``child`` sits in ``parent`` (``/tf`` by convention);
+        ``rotation`` (a quaternion ``(x, y, z, w)``) replaces the yaw of ``parent_T_child``."""
         m = _messages()
         ts, ns = _timestamp(m, stamp, "transform")
-        qx, qy, qz, qw = parent_T_child.as_quaternion()
+        qx, qy, qz, qw = parent_T_child.as_quaternion() if rotation is None else (float(v) for v in rotation)
         msg = m.FrameTransform(timestamp=ts, parent_frame_id=parent, child_frame_id=child,
                                translation=m.Vector3(x=parent_T_child.x, y=parent_T_child.y, z=float(z)),
                                rotation=m.Quaternion(x=qx, y=qy, z=qz, w=qw))

@@ -171,8 +171,10 @@ class BagRecord(NamedTuple):
 
 
 @lru_cache(maxsize=1)
-def _static_tf_qos() -> list[Any]:
-    """The offered QoS of a ``/tf_static`` publisher: reliable and transient-local (latched).
+def _latched_qos() -> list[Any]:
+    """The offered QoS of a latched publisher (``/tf_static``, map_server's ``/map``): reliable
+    and transient-local, so that ``ros2 bag play`` republishes the topic transient-local and a
+    subscriber that asks for it (tf2's static listener, Nav2, RViz's map display) gets it.
 
     History and depth are ``unknown``/0 and the durations "infinite" (Humble's spelling), as
     ``ros2 bag record`` stores them and ``rosbags`` itself writes for latched topics.
@@ -405,10 +407,14 @@ class Ros2BagWriter:
         self._write(topic, TF_MESSAGE, tf_msg(stamp, parent, child, pose, z=z), stamp_to_ns(stamp, what="tf"))
 
     def write_tf_static(self, stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+                        rotation: tuple[float, float, float, float] | None = None,
                         topic: str = "/tf_static") -> None:
-        """Like :meth:`write_tf`, on ``/tf_static`` with the transient-local (latched) offered QoS."""
-        self._write(topic, TF_MESSAGE, tf_msg(stamp, parent, child, pose, z=z), stamp_to_ns(stamp, what="tf"),
-                    qos=_static_tf_qos())
+        """Like :meth:`write_tf`, on ``/tf_static`` with the transient-local (latched) offered QoS;
+        ``rotation`` (a quaternion ``(x, y, z, w)``) replaces the pose's yaw for a transform that
+        is not planar, such as ``camera -> camera_optical``
+        (:data:`~seeknav.io.ros_msgs.OPTICAL_ROTATION`)."""
+        self._write(topic, TF_MESSAGE, tf_msg(stamp, parent, child, pose, z=z, rotation=rotation),
+                    stamp_to_ns(stamp, what="tf"), qos=_latched_qos())
 
     def write_pose(self, topic: str, stamp: float, pose: Pose2, *, frame_id: str = "map", z: float = 0.0) -> None:
         """Write a ``PoseStamped``: ``pose`` (yaw quaternion, height ``z``) in ``frame_id``."""
@@ -416,7 +422,9 @@ class Ros2BagWriter:
         self._write(topic, POSE_STAMPED, msg, stamp_to_ns(stamp, what="pose"))
 
     def write_occupancy_grid(self, topic: str, stamp: float, grid: Any, *, frame_id: str = "map") -> None:
-        """Write a ``nav_msgs/msg/OccupancyGrid`` (:func:`~seeknav.io.ros_msgs.occupancy_grid_msg`).
+        """Write a ``nav_msgs/msg/OccupancyGrid`` (:func:`~seeknav.io.ros_msgs.occupancy_grid_msg`)
+        with the transient-local offered QoS of nav2_map_server's ``/map``, so that a replayed
+        map reaches the late, transient-local subscribers (Nav2, RViz) that a map is for.
 
         ``grid`` has ``to_occupancy()`` (ROS values -1..100, row 0 at the origin, rows growing
         with y), ``resolution`` and ``origin``, such as :class:`seeknav.slam.grid.OccupancyGrid`.
@@ -428,7 +436,7 @@ class Ros2BagWriter:
             is not finite and positive.
         """
         msg = occupancy_grid_msg(stamp, grid, frame_id=frame_id, source=self.path, field=topic)
-        self._write(topic, OCCUPANCY_GRID, msg, stamp_to_ns(stamp, what="occupancy_grid"))
+        self._write(topic, OCCUPANCY_GRID, msg, stamp_to_ns(stamp, what="occupancy_grid"), qos=_latched_qos())
 
     def write_path(self, topic: str, stamp: float, poses: Iterable[Pose2], *, frame_id: str = "map",
                    stamps: Iterable[float] | None = None, z: float = 0.0) -> None:

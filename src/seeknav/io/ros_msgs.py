@@ -672,13 +672,21 @@ def camera_info_msg(frame: CameraFrame) -> Any:
     )
 
 
-def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0) -> Any:
-    """A ``tf2_msgs/TFMessage`` holding one transform ``parent_T_child`` (``child`` at height ``z``)."""
+OPTICAL_ROTATION = (-0.5, 0.5, -0.5, 0.5)
+"""The rotation ``(x, y, z, w)`` of ``camera -> camera_optical``: REP 103's optical frame (z
+forward, x right, y down) in the camera's body frame (x forward, y left, z up)."""
+
+
+def transform_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+                  rotation: tuple[float, float, float, float] | None = None) -> Any:
+    """A ``geometry_msgs/TransformStamped`` ``parent_T_child``: ``child`` at ``(pose.x, pose.y,
+    z)`` turned by ``pose.theta`` about z, or by the quaternion ``rotation`` (``(x, y, z, w)``,
+    e.g. :data:`OPTICAL_ROTATION`) when given."""
     if not isinstance(pose, Pose2):
         raise TypeError(f"a transform needs a Pose2, got {type(pose).__name__}")
     T = typestore().types
-    qx, qy, qz, qw = pose.as_quaternion()
-    transform = T["geometry_msgs/msg/TransformStamped"](
+    qx, qy, qz, qw = pose.as_quaternion() if rotation is None else (float(v) for v in rotation)
+    return T["geometry_msgs/msg/TransformStamped"](
         header=header_msg(stamp_to_ns(stamp, what="tf"), parent),
         child_frame_id=child,
         transform=T["geometry_msgs/msg/Transform"](
@@ -686,7 +694,38 @@ def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0
             rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
         ),
     )
-    return T[TF_MESSAGE](transforms=[transform])
+
+
+def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+           rotation: tuple[float, float, float, float] | None = None) -> Any:
+    """A ``tf2_msgs/TFMessage`` holding one transform (:func:`transform_msg`)."""
+    return transforms_msg([transform_msg(stamp, parent, child, pose, z=z, rotation=rotation)])
+
+
+def static_frames(base_T_laser: Pose2, *, laser_z: float = 0.0, camera_mount: Any = None,
+                  laser: str = "laser", camera: str = "camera",
+                  optical: str = "camera_optical") -> list[tuple[str, str, Pose2, float, Any]]:
+    """A robot's static transforms as ``(parent, child, parent_T_child, z, rotation)``:
+    ``base_link -> laser`` and, with a camera (a :class:`~seeknav.sensors.camera.CameraMount`:
+    ``planar()``, ``z``, ``yaw``, ``pitch``), ``base_link -> camera`` (turned by the yaw, then
+    tilted down by the pitch) and ``camera -> camera_optical`` (:data:`OPTICAL_ROTATION`; the
+    frame that camera images and ``camera_info`` name). ``rotation`` is ``None`` for a planar
+    transform."""
+    frames = [("base_link", laser, base_T_laser, float(laser_z), None)]
+    if camera_mount is not None:
+        # base_R_camera = Rz(yaw) Ry(pitch): the quaternion qz(yaw) * qy(pitch)
+        half_yaw, half_pitch = 0.5 * float(camera_mount.yaw), 0.5 * float(getattr(camera_mount, "pitch", 0.0))
+        cy, sy, cp, sp = math.cos(half_yaw), math.sin(half_yaw), math.cos(half_pitch), math.sin(half_pitch)
+        base_q_camera = (-sy * sp, cy * sp, sy * cp, cy * cp)
+        frames += [("base_link", camera, camera_mount.planar(), float(camera_mount.z), base_q_camera),
+                   (camera, optical, Pose2(), 0.0, OPTICAL_ROTATION)]
+    return frames
+
+
+def transforms_msg(transforms: Iterable[Any]) -> Any:
+    """A ``tf2_msgs/TFMessage`` holding several :func:`transform_msg` values (``/tf_static``
+    is latched with depth 1, so a robot's static frames go out in one message)."""
+    return typestore().types[TF_MESSAGE](transforms=list(transforms))
 
 
 def pose_stamped_msg(stamp: float, pose: Pose2, *, frame_id: str = "map", z: float = 0.0) -> Any:

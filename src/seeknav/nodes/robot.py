@@ -26,7 +26,10 @@ from seeknav.io.ros_msgs import (
     scan_from_msg,
     scan_msg,
     stamp_to_ns,
+    static_frames,
     tf_msg,
+    transform_msg,
+    transforms_msg,
     typestore,
 )
 from seeknav.nodes import protocol as P
@@ -93,8 +96,11 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         "tf": node.publisher(P.TF, "tf2_msgs/msg/TFMessage", LOCKSTEP_QOS),
         "status": node.publisher(P.ROBOT_STATUS, "seeknav_msgs/msg/RobotStatus", LOCKSTEP_QOS),
     }
-    node.publisher(P.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS).publish(
-        tf_msg(0.0, "base_link", "laser", robot.base_T_laser))
+    laser = sim.scenario.robot.laser
+    frames = static_frames(robot.base_T_laser, laser_z=laser.height,
+                           camera_mount=None if robot.camera is None else robot.camera.mount)
+    statics = [transform_msg(0.0, parent, child, pose, z=z, rotation=r) for parent, child, pose, z, r in frames]
+    node.publisher(P.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS).publish(transforms_msg(statics))
     steps = node.subscription(P.ROBOT_STEP, "seeknav_msgs/msg/StepRequest", LOCKSTEP_QOS, drop_stale=False)
     truth = [_pose_list(sim.time, sim.truth.pose())]
     tick = 0
@@ -104,7 +110,8 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         scan, frame, odom = robot.latest_scan(), robot.latest_image(), robot.odometry()
         pubs["clock"].publish(P.clock_msg(now))
         if scan is not None:
-            pubs["scan"].publish(scan_msg(scan))
+            pubs["scan"].publish(scan_msg(scan, time_increment=laser.spec.time_increment,
+                                          scan_time=laser.spec.scan_time))
         if frame is not None:
             pubs["info"].publish(camera_info_msg(frame))
             pubs["image"].publish(image_msg(frame))

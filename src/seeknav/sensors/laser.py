@@ -82,6 +82,12 @@ class LaserSpec:
         """Seconds between two scans."""
         return 1.0 / self.rate_hz
 
+    @property
+    def time_increment(self) -> float:
+        """Seconds between two beams: the head turns once a scan (``angle_increment / 2 pi`` of
+        ``scan_time``; 0.1 s / 1024 for the URG-04LX, as urg_node reports it)."""
+        return self.scan_time * self.angle_increment / (2.0 * math.pi)
+
     def angles(self) -> NDArray[np.float64]:
         """The ``(n_beams,)`` beam angles in the sensor frame, radians."""
         return self.angle_min + self.angle_increment * np.arange(self.n_beams)
