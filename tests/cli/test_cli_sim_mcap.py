@@ -19,7 +19,7 @@ def test_sim_writes_an_mcap_with_foxglove_schemas(tmp_path, capsys):
     assert report["outputs"]["mcap"] == "run.mcap"
     topics = mcap_topics(out / "run.mcap")
     assert topics["/scan"].schema == "foxglove.LaserScan" and topics["/scan"].count == report["scans"]
-    assert topics["/camera/image_raw"].schema == "foxglove.RawImage"
+    assert topics["/camera/image_raw"].schema == "foxglove.CompressedImage"  # JPEG
     assert topics["/camera/image_raw"].count == report["frames"]
     # base_link -> laser, base_link -> camera, camera -> camera_optical, then odom -> base_link per scan
     assert topics["/tf"].schema == "foxglove.FrameTransform" and topics["/tf"].count == 3 + report["scans"]

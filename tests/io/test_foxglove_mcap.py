@@ -60,7 +60,7 @@ def run_file(tmp_path):
         out.write_grid("/map", 13.0, occupancy, resolution=0.05, origin=(-1.0, -2.0))
         out.write_poses("/trajectory", 13.0, [Pose2(0, 0, 0), Pose2(1.0, 0.5, math.pi / 2)], frame_id="map")
         out.write_image("/camera/image", frame)
-        out.write_image("/camera/image/compressed", frame, compressed=True)
+        out.write_image("/camera/image/compressed", frame, compression="png")
         out.write_detections("/camera/detections", 12.5,
                              [ImageDetection(np.array([[1.0, 2.0], [30, 2], [30, 20], [1, 20]]), label="box 12")])
         out.write_log("/speech", 14.0, "Object found, moving forward.")
@@ -157,3 +157,28 @@ def test_bad_values_are_bad_input(tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file at all")
     with pytest.raises(BadInput):
         mcap_topics(tmp_path / "junk.mcap")
+
+
+def test_frames_as_jpeg_are_small_and_close_to_the_image(tmp_path):
+    import cv2
+
+    # a smooth, camera-like frame (random noise does not compress, a real scene does)
+    yy, xx = np.mgrid[0:240, 0:320]
+    image = (128 + 60 * np.sin(xx / 17.0) * np.cos(yy / 23.0)).astype(np.uint8)
+    frame = CameraFrame(stamp=1.0, image=image, camera=PinholeCamera.from_fov(320, 240, hfov_deg=60))
+    path = tmp_path / "jpeg.mcap"
+    with FoxgloveMcapWriter(path) as out:
+        out.write_image("/camera/image", frame, compression="jpeg")
+        out.write_image("/camera/image/png", frame, compression="png")
+        with pytest.raises(ValueError):
+            out.write_image("/camera/image", frame, compression="webp")
+        with pytest.raises(ValueError):
+            out.write_image("/camera/image", frame, compression="jpeg", jpeg_quality=101)
+    msgs = decode_all(path)
+    jpeg, png = msgs["/camera/image"][0][2], msgs["/camera/image/png"][0][2]
+    assert jpeg.format == "jpeg" and jpeg.frame_id == "camera_optical"
+    assert jpeg.data[:3] == b"\xff\xd8\xff" and jpeg.data[-2:] == b"\xff\xd9"  # JFIF: SOI ... EOI
+    assert len(jpeg.data) < len(png.data) / 3
+    back = cv2.imdecode(np.frombuffer(jpeg.data, np.uint8), cv2.IMREAD_UNCHANGED)
+    assert back.shape == image.shape and back.dtype == np.uint8
+    assert np.abs(back.astype(int) - image).mean() < 2.0  # quality 90: under 2 grey levels off on average

@@ -148,7 +148,7 @@ def record_scenario(
                     bag.write_image(TOPICS["image"], frame)
                     bag.write_camera_info(TOPICS["camera_info"], frame)
                     if fox:
-                        fox.write_image(TOPICS["image"], frame)
+                        fox.write_image(TOPICS["image"], frame, compression="jpeg")
                     frames.append((frame.stamp, frame.image))
                     counts["frames"] += 1
             update(sim.time)

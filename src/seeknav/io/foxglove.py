@@ -14,7 +14,8 @@ Foxglove schema                 seeknav value
 ``foxglove.PosesInFrame``       a trajectory: a sequence of :class:`~seeknav.geometry.Pose2`
 ``foxglove.FrameTransform``     ``parent_T_child`` (``/tf``)
 ``foxglove.RawImage``           :class:`~seeknav.robot.CameraFrame` (``mono8``)
-``foxglove.CompressedImage``    the same, PNG-compressed (``compressed=True``)
+``foxglove.CompressedImage``    the same, JPEG (``compression="jpeg"``, what Foxglove and
+                                image_transport's ``compressed`` use) or PNG (lossless)
 ``foxglove.ImageAnnotations``   detections: outlines as closed polylines, labels as text
 ``foxglove.Log``                spoken lines and other messages
 ==============================  =============================================================
@@ -348,20 +349,34 @@ class FoxgloveMcapWriter:
                                rotation=m.Quaternion(x=qx, y=qy, z=qz, w=qw))
         self._write(topic, msg, ns)
 
-    def write_image(self, topic: str, frame: CameraFrame, *, compressed: bool = False) -> None:
-        """A camera frame as ``foxglove.RawImage`` (``mono8``) or ``foxglove.CompressedImage`` (PNG)."""
+    def write_image(self, topic: str, frame: CameraFrame, *, compression: Literal["jpeg", "png"] | None = None,
+                    jpeg_quality: int = 90) -> None:
+        """A camera frame as ``foxglove.RawImage`` (``mono8``; ``compression=None``) or
+        ``foxglove.CompressedImage`` (``format`` ``jpeg`` at ``jpeg_quality`` 0..100, or ``png``),
+        encoded by OpenCV's ``imencode``.
+
+        Raises
+        ------
+        ValueError
+            An unknown ``compression`` or a quality outside 0..100.
+        """
         if not isinstance(frame, CameraFrame):
             raise TypeError(f"write_image needs a CameraFrame, got {type(frame).__name__}")
+        if compression not in (None, "jpeg", "png"):
+            raise ValueError(f"compression must be None, 'jpeg' or 'png', got {compression!r}")
+        if not (isinstance(jpeg_quality, int) and 0 <= jpeg_quality <= 100):
+            raise ValueError(f"jpeg_quality must be an integer in 0..100, got {jpeg_quality!r}")
         m = _messages()
         ts, ns = _timestamp(m, frame.stamp, "image")
         image = np.ascontiguousarray(frame.image)
-        if compressed:
+        if compression is not None:
             import cv2
 
-            ok, png = cv2.imencode(".png", image)
+            params = [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality] if compression == "jpeg" else []
+            ok, data = cv2.imencode(f".{'jpg' if compression == 'jpeg' else 'png'}", image, params)
             if not ok:  # pragma: no cover - OpenCV always encodes a uint8 image
-                raise BadInput("the image could not be PNG-encoded", field=topic)
-            msg = m.CompressedImage(timestamp=ts, frame_id=frame.frame_id, data=png.tobytes(), format="png")
+                raise BadInput(f"the image could not be {compression}-encoded", field=topic)
+            msg = m.CompressedImage(timestamp=ts, frame_id=frame.frame_id, data=data.tobytes(), format=compression)
         else:
             rows, cols = image.shape
             msg = m.RawImage(timestamp=ts, frame_id=frame.frame_id, width=cols, height=rows, encoding="mono8",
@@ -474,7 +489,7 @@ class RobotRecorder:
     """Records what a robot senses into an MCAP log while a mission drives it.
 
     :meth:`tap` wraps a robot in a :class:`~seeknav.robot.TappedRobot` whose scans go to
-    ``/scan`` and frames to ``/camera/image`` (PNG) of ``writer``; with ``writer=None`` nothing
+    ``/scan`` and frames to ``/camera/image`` (JPEG) of ``writer``; with ``writer=None`` nothing
     is written. The newest frame is kept in :attr:`last_frame`.
     """
 
@@ -489,7 +504,7 @@ class RobotRecorder:
     def on_image(self, frame: CameraFrame) -> None:
         self.last_frame = frame
         if self.writer is not None:
-            self.writer.write_image("/camera/image", frame, compressed=True)
+            self.writer.write_image("/camera/image", frame, compression="jpeg")
 
     def tap(self, robot: Any) -> Any:
         """``robot`` as a :class:`~seeknav.robot.TappedRobot` feeding this recorder."""
