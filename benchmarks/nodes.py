@@ -64,7 +64,7 @@ def publish(endpoint: str, seconds: float, mode: str) -> None:
 
     msgs = _messages()
     store = typestore()
-    with Context(ZenohSettings(listen=(endpoint,))) as ctx:
+    with Context(ZenohSettings(listen=(endpoint,), router=None)) as ctx:
         node = ctx.node("bench_publisher")
         time.sleep(1.5)  # let the subscriber connect
         if mode == "flood":
@@ -105,7 +105,7 @@ def measure(seconds: float, mode: str) -> dict[str, dict[str, float]]:
     peer = subprocess.Popen([sys.executable, __file__, "--publish", endpoint, "--seconds", str(seconds),
                              "--mode", mode])
     try:
-        with Context(ZenohSettings(connect=(endpoint,))) as ctx:
+        with Context(ZenohSettings(connect=(endpoint,), router=None)) as ctx:
             node = ctx.node("bench_subscriber")
             if mode == "seeknav" or mode == "flood":
                 names = ["scan"] if mode == "flood" else list(STREAMS)
