@@ -1,0 +1,80 @@
+"""Ros2Robot against ``seeknav node robot --realtime`` in its own process: the two share nothing
+but standard ROS 2 topics (/scan, /odom, /tf_static, /camera/image_raw, /camera/camera_info,
+/cmd_vel), no seeknav_msgs and no lock-step."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("zenoh")
+
+from seeknav.geometry import Pose2  # noqa: E402
+from seeknav.nodes.launch import free_port  # noqa: E402
+from seeknav.nodes.robot import RobotDescription  # noqa: E402
+from seeknav.nodes.ros2_robot import Ros2Robot  # noqa: E402
+from seeknav.nodes.transport import Context, NodeUnavailable, ZenohSettings  # noqa: E402
+from seeknav.robot import Robot  # noqa: E402
+from seeknav.sim.scenario import load_scenario  # noqa: E402
+
+
+def test_a_ros2_robot_learns_the_robot_from_its_topics_and_drives_it_in_real_time(tmp_path) -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    truth = RobotDescription.of_scenario(load_scenario("lab-five-goals"))
+    node = subprocess.Popen([sys.executable, "-m", "seeknav", "node", "robot", "--scenario", "lab-five-goals",
+                             "--realtime", "--duration", "12", "--peer", "--listen", endpoint, "--out", str(tmp_path)],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        with Context(ZenohSettings(connect=(endpoint,), router=None)) as ctx:
+            robot = Ros2Robot(ctx.node("seeknav"), timeout=2.0)
+            robot.connect(timeout=60.0)
+            assert isinstance(robot, Robot)
+            # what the robot's own messages say: the laser, where it and the camera sit
+            spec = robot.laser_spec
+            assert spec.n_beams == truth.laser_spec.n_beams and spec.rate_hz == pytest.approx(10.0)
+            assert spec.angle_min == pytest.approx(truth.laser_spec.angle_min, abs=1e-6)
+            assert (robot.base_T_laser.x, robot.base_T_laser.y, robot.base_T_laser.theta) == pytest.approx(
+                (truth.base_T_laser.x, truth.base_T_laser.y, truth.base_T_laser.theta), abs=1e-9)
+            cam, want = robot.camera, truth.camera
+            assert (cam.width, cam.height) == (want.width, want.height)
+            assert (cam.fx, cam.fy, cam.cx, cam.cy) == pytest.approx((want.fx, want.fy, want.cx, want.cy))
+            m, w = cam.mount, want.mount
+            assert (m.x, m.y, m.z, m.yaw, m.pitch) == pytest.approx((w.x, w.y, w.z, w.yaw, w.pitch), abs=1e-9)
+
+            t0, start = robot.now(), robot.odometry().odom_T_base
+            robot.command_velocity(0.3, 0.0)
+            scans = frames = 0
+            for _ in range(25):
+                robot.step(0.1)
+                scans += robot.latest_scan() is not None
+                frames += robot.latest_image() is not None
+            elapsed = robot.now() - t0
+            moved = start.between(robot.odometry().odom_T_base)
+            assert robot.is_moving() and 1.5 < elapsed < 4.0  # the robot's clock, about 2.5 s
+            assert 0.3 < moved.x < 1.2 and abs(moved.theta) < 0.2  # about 0.3 m/s, straight ahead
+            assert scans >= 10 and frames >= 5  # 10 Hz laser, 5 Hz camera
+            robot.stop()
+            for _ in range(10):
+                robot.step(0.1)
+            assert not robot.is_moving() and abs(robot.odometry().v) < 0.05
+
+            # a walk step: a turn in place, driven at the turn-rate limit
+            heading = robot.odometry().odom_T_base.theta
+            robot.command_step(Pose2(0.0, 0.0, 0.6))
+            for _ in range(15):
+                robot.step(0.1)
+            turned = math.remainder(robot.odometry().odom_T_base.theta - heading, math.tau)
+            assert not robot.is_moving() and 0.3 < turned < 0.9
+
+            node.wait(timeout=60)  # its --duration is over: it stops publishing
+            with pytest.raises(NodeUnavailable):
+                for _ in range(40):
+                    robot.step(0.1)
+    finally:
+        if node.poll() is None:
+            node.kill()
+        node.wait()
+    assert node.returncode == 0
