@@ -301,9 +301,23 @@ SEEKNAV_MSGS = {
 }
 
 
+# Services, as a .srv file holds them: (request fields, response fields). seeknav's own have the
+# fields of the messages of the same role, field for field, so that a handler may take and give
+# those messages (the CDR bytes are the same); std_srvs' are the standard ones.
+SERVICES = {
+    "seeknav_msgs/srv/Ekf": (SEEKNAV_MSGS["seeknav_msgs/msg/EkfRequest"], SEEKNAV_MSGS["seeknav_msgs/msg/EkfState"]),
+    "seeknav_msgs/srv/Recognize": (SEEKNAV_MSGS["seeknav_msgs/msg/RecognizeRequest"],
+                                   SEEKNAV_MSGS["seeknav_msgs/msg/RecognizeReply"]),
+    "std_srvs/srv/Empty": ("", ""),
+    "std_srvs/srv/Trigger": ("", "bool success\nstring message\n"),
+    "std_srvs/srv/SetBool": ("bool data\n", "bool success\nstring message\n"),
+}
+
+
 @lru_cache(maxsize=1)
 def typestore() -> "Typestore":
-    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types and seeknav_msgs.
+    """The ROS 2 Jazzy (current LTS) typestore plus vision_msgs' Detection2D types, seeknav_msgs
+    and the services of :data:`SERVICES`.
 
     The message types used here are the same in every ROS 2 distro from Humble on. The
     vision_msgs types are registered from :data:`_VISION_MSGS` unless the store has them, and
@@ -319,7 +333,74 @@ def typestore() -> "Typestore":
                 missing.update(get_types_from_msg(text, name))
         if missing:
             store.register(missing)
+    _hash_char_as_uint8(store, "service_msgs/msg/ServiceEventInfo")
+    for name, (request, response) in SERVICES.items():
+        register_service(name, request, response, store=store)
     return store
+
+
+def _hash_char_as_uint8(store: "Typestore", msgtype: str) -> None:
+    """rosidl turns a .msg ``char`` into IDL ``uint8`` (so its type hash says UINT8); rosbags
+    keeps ``char``, which hashes differently. Same bytes on the wire."""
+    from rosbags.interfaces import Nodetype
+
+    def fix(desc: Any) -> Any:
+        if desc[0] == Nodetype.BASE and desc[1][0] == "char":
+            return (Nodetype.BASE, ("uint8", 0))
+        if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            return (desc[0], (fix(desc[1][0]), desc[1][1]))
+        return desc
+
+    consts, fields = store.fielddefs[msgtype]
+    store.fielddefs[msgtype] = (consts, [(name, fix(desc)) for name, desc in fields])
+
+
+def register_service(srvtype: str, request: str, response: str, *, store: "Typestore | None" = None) -> None:
+    """Add service ``pkg/srv/Name`` to the typestore from its .srv text (``request`` and
+    ``response``: the field lines above and below ``---``).
+
+    This registers ``Name_Request``, ``Name_Response``, ``Name_Event`` (rosidl's implicit
+    service event: ``service_msgs/ServiceEventInfo info``, at most one request and one
+    response) and ``pkg/srv/Name`` itself with the fields ``request_message``,
+    ``response_message`` and ``event_message``, which is what rosidl hashes into the service's
+    RIHS01 type hash (``rosidl_generator_type_description.add_srv``). A service already known
+    is left as it is.
+
+    Raises
+    ------
+    ValueError
+        ``srvtype`` is not ``pkg/srv/Name``.
+    """
+    from rosbags.interfaces import Nodetype
+    from rosbags.typesys import get_types_from_msg
+
+    store = typestore() if store is None else store
+    parts = srvtype.split("/")
+    if len(parts) != 3 or parts[1] != "srv" or not all(parts):
+        raise ValueError(f"a ROS 2 service type is package/srv/Name, got {srvtype!r}")
+    if srvtype in store.fielddefs:
+        return
+    package, _, name = parts
+    types: dict[str, Any] = {}
+    for suffix, text in (("_Request", request), ("_Response", response)):
+        # the parser names what it reads package/msg/...; the definitions are the same
+        (_, definition), = get_types_from_msg(text, f"{package}/msg/{name}{suffix}").items()
+        types[f"{srvtype}{suffix}"] = definition
+
+    def nested(typ: str) -> Any:
+        return (Nodetype.NAME, typ)
+
+    types[f"{srvtype}_Event"] = ([], [
+        ("info", nested("service_msgs/msg/ServiceEventInfo")),
+        ("request", (Nodetype.SEQUENCE, (nested(f"{srvtype}_Request"), 1))),
+        ("response", (Nodetype.SEQUENCE, (nested(f"{srvtype}_Response"), 1))),
+    ])
+    types[srvtype] = ([], [
+        ("request_message", nested(f"{srvtype}_Request")),
+        ("response_message", nested(f"{srvtype}_Response")),
+        ("event_message", nested(f"{srvtype}_Event")),
+    ])
+    store.register(types)
 
 
 def stamp_to_ns(stamp: float, *, what: str) -> int:
@@ -591,13 +672,21 @@ def camera_info_msg(frame: CameraFrame) -> Any:
     )
 
 
-def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0) -> Any:
-    """A ``tf2_msgs/TFMessage`` holding one transform ``parent_T_child`` (``child`` at height ``z``)."""
+OPTICAL_ROTATION = (-0.5, 0.5, -0.5, 0.5)
+"""The rotation ``(x, y, z, w)`` of ``camera -> camera_optical``: REP 103's optical frame (z
+forward, x right, y down) in the camera's body frame (x forward, y left, z up)."""
+
+
+def transform_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+                  rotation: tuple[float, float, float, float] | None = None) -> Any:
+    """A ``geometry_msgs/TransformStamped`` ``parent_T_child``: ``child`` at ``(pose.x, pose.y,
+    z)`` turned by ``pose.theta`` about z, or by the quaternion ``rotation`` (``(x, y, z, w)``,
+    e.g. :data:`OPTICAL_ROTATION`) when given."""
     if not isinstance(pose, Pose2):
         raise TypeError(f"a transform needs a Pose2, got {type(pose).__name__}")
     T = typestore().types
-    qx, qy, qz, qw = pose.as_quaternion()
-    transform = T["geometry_msgs/msg/TransformStamped"](
+    qx, qy, qz, qw = pose.as_quaternion() if rotation is None else (float(v) for v in rotation)
+    return T["geometry_msgs/msg/TransformStamped"](
         header=header_msg(stamp_to_ns(stamp, what="tf"), parent),
         child_frame_id=child,
         transform=T["geometry_msgs/msg/Transform"](
@@ -605,7 +694,38 @@ def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0
             rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
         ),
     )
-    return T[TF_MESSAGE](transforms=[transform])
+
+
+def tf_msg(stamp: float, parent: str, child: str, pose: Pose2, *, z: float = 0.0,
+           rotation: tuple[float, float, float, float] | None = None) -> Any:
+    """A ``tf2_msgs/TFMessage`` holding one transform (:func:`transform_msg`)."""
+    return transforms_msg([transform_msg(stamp, parent, child, pose, z=z, rotation=rotation)])
+
+
+def static_frames(base_T_laser: Pose2, *, laser_z: float = 0.0, camera_mount: Any = None,
+                  laser: str = "laser", camera: str = "camera",
+                  optical: str = "camera_optical") -> list[tuple[str, str, Pose2, float, Any]]:
+    """A robot's static transforms as ``(parent, child, parent_T_child, z, rotation)``:
+    ``base_link -> laser`` and, with a camera (a :class:`~seeknav.sensors.camera.CameraMount`:
+    ``planar()``, ``z``, ``yaw``, ``pitch``), ``base_link -> camera`` (turned by the yaw, then
+    tilted down by the pitch) and ``camera -> camera_optical`` (:data:`OPTICAL_ROTATION`; the
+    frame that camera images and ``camera_info`` name). ``rotation`` is ``None`` for a planar
+    transform."""
+    frames = [("base_link", laser, base_T_laser, float(laser_z), None)]
+    if camera_mount is not None:
+        # base_R_camera = Rz(yaw) Ry(pitch): the quaternion qz(yaw) * qy(pitch)
+        half_yaw, half_pitch = 0.5 * float(camera_mount.yaw), 0.5 * float(getattr(camera_mount, "pitch", 0.0))
+        cy, sy, cp, sp = math.cos(half_yaw), math.sin(half_yaw), math.cos(half_pitch), math.sin(half_pitch)
+        base_q_camera = (-sy * sp, cy * sp, sy * cp, cy * cp)
+        frames += [("base_link", camera, camera_mount.planar(), float(camera_mount.z), base_q_camera),
+                   (camera, optical, Pose2(), 0.0, OPTICAL_ROTATION)]
+    return frames
+
+
+def transforms_msg(transforms: Iterable[Any]) -> Any:
+    """A ``tf2_msgs/TFMessage`` holding several :func:`transform_msg` values (``/tf_static``
+    is latched with depth 1, so a robot's static frames go out in one message)."""
+    return typestore().types[TF_MESSAGE](transforms=list(transforms))
 
 
 def pose_stamped_msg(stamp: float, pose: Pose2, *, frame_id: str = "map", z: float = 0.0) -> Any:
