@@ -49,6 +49,19 @@ def test_recognize_command_json_and_model_file(pair, tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["found"]
 
 
+def test_recognize_options_and_scenes_in_any_order(pair, tmp_path, capsys):
+    a, b = pair
+    assert main(["recognize", "--train", str(a), str(b), "--json", "--min-score", "8"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["scene"] == str(b) and res["found"]
+    # --train once per image: the second image trains too, and both scenes are looked at
+    assert main(["recognize", str(b), "--train", str(a), "--json", "--train", str(a), str(a)]) == 0
+    lines = [json.loads(x) for x in capsys.readouterr().out.splitlines()]
+    assert [r["scene"] for r in lines] == [str(b), str(a)] and all(r["found"] for r in lines)
+    assert main(["recognize", "--train", str(tmp_path / "m.npz"), "--train", str(a), str(b)]) == 2
+    assert "--train" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("content", [b"", b"not an image", None])
 def test_bad_input_is_one_line_exit_2(pair, tmp_path, capsys, content):
     bad = tmp_path / "bad.png"

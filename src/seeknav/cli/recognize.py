@@ -1,8 +1,9 @@
 """``seeknav recognize``: train on images of an object, then look for it in scenes.
 
-Usage: ``seeknav recognize --train OBJ1.png [OBJ2.png ...] -- SCENE...`` (or the scenes first).
-``--train`` takes one or several images of the object (the first is the reference view), or
-one object model file (``.npz``, see ``--save-model``). Each scene gives one JSON object (with
+Usage: ``seeknav recognize --train OBJ1.png [--train OBJ2.png ...] SCENE... [options]``, options
+and scenes in any order. ``--train`` names one image of the object, and is given once per
+training image (the first is the reference view), or once with an object model file (``.npz``,
+see ``--save-model``). Each scene gives one JSON object (with
 ``--json``, one per line): ``scene``, ``found``, ``score`` (two-way matches; recognized at
 ``score >= --min-score``), ``inliers``, ``outline`` (four [x, y] corners in the scene, or
 null), ``homography`` (model to scene, or null) and ``time_ms`` (scene features, matching,
@@ -29,10 +30,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("recognize", help="recognize a trained object in scene images", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--train", type=Path, nargs="+", action="extend", required=True, metavar="IMG",
-                   help="training images of the object, or one .npz object model; end the list with '--' "
-                        "before the scenes, or give the scenes first")
+    p.add_argument("--train", type=Path, action="append", required=True, metavar="IMG",
+                   help="a training image of the object (give --train once per image; the first is the "
+                        "reference view), or one .npz object model")
     p.add_argument("scenes", type=Path, nargs="*", metavar="SCENE")
+    _scenes_anywhere(p)
     add_method(p, baseline=True)
     p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
     p.add_argument("--min-score", type=int, default=DEFAULT_MIN_SCORE,
@@ -44,13 +46,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def _scenes_anywhere(p: argparse.ArgumentParser) -> None:
+    """Let the scene paths stand anywhere among the options.
+
+    argparse fills a ``nargs="*"`` positional once, at its first chance (often empty, when an
+    option comes first), and leaves later positionals unrecognized; here those are scenes, in
+    their order on the command line. Anything that looks like an option is still an error.
+    """
+    parse = type(p).parse_known_args
+
+    def parse_known_args(args=None, namespace=None):  # noqa: ANN001, ANN202 (argparse's signature)
+        ns, extra = parse(p, args, namespace)
+        if getattr(ns, "scenes", None) is not None:
+            ns.scenes = list(ns.scenes) + [Path(a) for a in extra if not a.startswith("-")]
+        return ns, [a for a in extra if a.startswith("-")]
+
+    p.parse_known_args = parse_known_args  # type: ignore[method-assign]
+
+
 def run(args: argparse.Namespace) -> int:
     from seeknav.errors import BadInput
     from seeknav.io.images import read_color, read_gray, write_image
     from seeknav.vision.recognition import FeatureRecognizer, make_recognizer
 
     if not args.scenes:
-        raise BadInput("no scene images: give them before --train, or after '--' (--train A.png B.png -- SCENE)",
+        raise BadInput("no scene images: give them as arguments (--train A.png --train B.png SCENE.png)",
                        field="SCENE")
     if args.min_score < 1:
         raise BadInput(f"must be at least 1, got {args.min_score}", field="--min-score")
@@ -58,7 +78,9 @@ def run(args: argparse.Namespace) -> int:
         ensure_out_file(args.save_model, "--save-model")
     rng = np.random.default_rng(args.seed)
     color = args.method == "color-contour"
-    if len(args.train) == 1 and args.train[0].suffix == ".npz":
+    if len(args.train) > 1 and any(p.suffix == ".npz" for p in args.train):
+        raise BadInput("an object model file (.npz) is the only --train, not one of several", field="--train")
+    if args.train[0].suffix == ".npz":
         if color:
             raise BadInput("the colour-contour baseline trains from images, not a model file", field="--train")
         from seeknav.io.object_model import load_object_model
