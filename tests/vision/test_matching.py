@@ -59,3 +59,37 @@ def test_mismatched_methods_refused():
     with pytest.raises(BadInput):
         match_features(fa, fb)
     assert len(match_features(fa, Features.empty(128))) == 0
+
+
+def _features(points, descriptors):
+    n = len(points)
+    return Features(np.asarray(points, float), np.ones(n), np.zeros(n), np.ones(n), unit(*descriptors))
+
+
+def test_fginn_lets_two_descriptors_of_one_place_pass_but_not_of_two_places():
+    # B holds two near-identical descriptors: at one place (copies) and, in b2, at another place
+    a = unit([1, 0, 0, 0])
+    b_same = np.array([[10.0, 10.0], [11.0, 10.0], [200.0, 50.0]])
+    b_apart = np.array([[10.0, 10.0], [90.0, 10.0], [200.0, 50.0]])
+    b = unit([1, 0.05, 0, 0], [1, -0.06, 0, 0], [0, 1, 0, 0])
+    assert len(ratio_matches(a, b, ratio=0.8)) == 0  # the plain test cannot tell them apart
+    m = ratio_matches(a, b, ratio=0.8, points_b=b_same, separation=5.0)
+    assert m.query.tolist() == [0] and m.train.tolist() == [0]
+    assert len(ratio_matches(a, b, ratio=0.8, points_b=b_apart, separation=5.0)) == 0
+
+
+def test_guided_matches_only_pair_features_the_homography_puts_close():
+    from seeknav.vision.matching import guided_matches
+
+    rng = np.random.default_rng(1)
+    desc = rng.normal(size=(6, 8)) ** 2
+    pts = rng.uniform(0, 100, size=(6, 2))
+    H = np.array([[1.0, 0, 20.0], [0, 1.0, -5.0], [0, 0, 1.0]])
+    a = _features(pts, desc)
+    moved = pts + [20.0, -5.0]
+    moved[5] += [30.0, 0.0]  # this one is not where H puts it
+    b = _features(moved, desc + 0.01 * rng.normal(size=desc.shape) ** 2)
+    g = guided_matches(a, b, H, radius=4.0, ratio=0.9)
+    assert g.query.tolist() == [0, 1, 2, 3, 4] and g.train.tolist() == [0, 1, 2, 3, 4]
+    # with a wrong homography nothing is near, so nothing matches
+    assert len(guided_matches(a, b, np.eye(3), radius=4.0)) == 0

@@ -32,7 +32,7 @@ from seeknav.vision.features import Features, FeatureMethod, register_method
 from seeknav.vision.harris import _structure_response, corners_from_response, gaussian_gradients
 from seeknav.vision.image import as_float32
 from seeknav.vision.prefilter import PrefilterOptions
-from seeknav.vision.sift_descriptor import _descriptor_kernel, _orientation_kernel, gradient_polar
+from seeknav.vision.sift_descriptor import _descriptor_kernel, _orientation_kernel, gradient_polar, root_sift
 
 __all__ = ["HarrisSift"]
 
@@ -85,6 +85,9 @@ class HarrisSift(FeatureMethod):
         Descriptor sampling density (see :func:`~seeknav.vision.sift_descriptor.sift_descriptors`).
     magnification
         Descriptor bin width in units of the keypoint scale.
+    root
+        RootSIFT descriptors (:func:`~seeknav.vision.sift_descriptor.root_sift`) instead of
+        Lowe's normalized ones.
     prefilter, prefilter_options
         See :class:`~seeknav.vision.features.FeatureMethod` (off by default).
     """
@@ -96,7 +99,7 @@ class HarrisSift(FeatureMethod):
                  levels: int | None = None, finer_levels: int = 3, scale_step: float = 2.0 ** (1.0 / 3.0), min_level_size: int = 48,
                  max_features: int | None = None, multiple_orientations: bool = False,
                  samples_per_bin: int = 4, magnification: float = 3.0, measure: str = "noble", refine: bool = False,
-                 prefilter: bool | None = None, prefilter_options: PrefilterOptions | None = None) -> None:
+                 root: bool = False, prefilter: bool | None = None, prefilter_options: PrefilterOptions | None = None) -> None:
         super().__init__(prefilter=prefilter, prefilter_options=prefilter_options)
         if not sigma > 0:
             raise BadInput(f"must be > 0, got {sigma}", field="sigma")
@@ -124,10 +127,13 @@ class HarrisSift(FeatureMethod):
         self.magnification = float(magnification)
         self.measure = str(measure)
         self.refine = bool(refine)
+        self.root = bool(root)
         self._options.update(sigma=self.sigma, threshold=self.threshold, min_distance=self.min_distance, k=self.k,
                              levels=self.levels, finer_levels=self.finer_levels, scale_step=self.scale_step, min_level_size=self.min_level_size,
                              max_features=self.max_features, multiple_orientations=self.multiple_orientations,
                              samples_per_bin=self.samples_per_bin, magnification=self.magnification)
+        if self.root:  # only when set, so that models saved before the option still compare equal
+            self._options["root"] = True
 
     def _scales(self, rows: int, cols: int) -> list[tuple[int, int, float, int]]:
         """``(level rows, level cols, sigma in level pixels, min_distance in level pixels)``, finest first.
@@ -176,6 +182,8 @@ class HarrisSift(FeatureMethod):
             which, col = np.nonzero(np.isfinite(thetas))
             xs, ys, s_level, theta = xs[which], ys[which], s_level[which], thetas[which, col]
             d = _descriptor_kernel(mag, ang, xs, ys, s_level, theta, self.samples_per_bin, self.magnification)
+            if self.root:
+                d = root_sift(d)
             fx, fy = cols / c, rows / r
             pts.append(np.column_stack([(xs + 0.5) * fx - 0.5, (ys + 0.5) * fy - 0.5]))
             scl.append(s_level * math.sqrt(fx * fy))

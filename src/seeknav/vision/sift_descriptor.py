@@ -10,9 +10,15 @@ width. The vector is normalized, clamped at 0.2 and normalized again (Lowe 2004,
 The dominant orientation is the peak of a 36-bin histogram of gradient directions in a Gaussian
 window of ``1.5 * scale`` (smoothed, parabolically interpolated; Lowe 2004, section 5).
 
+RootSIFT (:func:`root_sift`) maps a descriptor to the square root of its L1-normalized form, so
+that the angle between two of them is governed by the Hellinger kernel of the histograms
+(Arandjelovic and Zisserman 2012).
+
 References
 ----------
 D. G. Lowe, "Distinctive image features from scale-invariant keypoints", IJCV 60(2), 2004.
+R. Arandjelovic and A. Zisserman, "Three things everyone should know to improve object
+retrieval", CVPR 2012 (RootSIFT).
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["gradient_polar", "dominant_orientations", "sift_descriptors"]
+__all__ = ["gradient_polar", "dominant_orientations", "sift_descriptors", "root_sift"]
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -248,3 +254,26 @@ def sift_descriptors(gx: NDArray[np.float32], gy: NDArray[np.float32], points: N
     mag, ang = gradient_polar(gx, gy)
     return _descriptor_kernel(mag, ang, pts[:, 0].copy(), pts[:, 1].copy(), np.asarray(scales, np.float64),
                               np.asarray(orientations, np.float64), int(samples_per_bin), float(magnification))
+
+
+def root_sift(descriptors: NDArray[np.floating]) -> NDArray[np.float32]:
+    """RootSIFT: ``sqrt(d / |d|_1)`` per row, which is unit-length (all-zero rows stay zero).
+
+    Parameters
+    ----------
+    descriptors
+        ``(N, D)`` non-negative histogram descriptors (negative values count as 0).
+
+    Returns
+    -------
+    ndarray of float32, shape (N, D)
+
+    Examples
+    --------
+    >>> d = root_sift(np.array([[1.0, 3.0, 0.0]]))
+    >>> np.round(d, 3).tolist(), round(float(np.linalg.norm(d)), 6)
+    ([[0.5, 0.866, 0.0]], 1.0)
+    """
+    d = np.maximum(np.asarray(descriptors, dtype=np.float32), 0.0)
+    l1 = d.sum(axis=1, keepdims=True)
+    return np.sqrt(np.divide(d, l1, out=np.zeros_like(d), where=l1 > 0))
