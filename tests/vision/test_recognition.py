@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import pytest
 
 from seeknav.vision import ColorContourRecognizer, FeatureRecognizer, grade_outline, outline_coverage
 from seeknav.vision import train_object_model
@@ -17,7 +18,11 @@ def test_box_found_in_scene_with_a_good_outline(box_images):
     assert det.found and det.score >= 20 and det.inliers >= 20
     assert grade_outline(outline_coverage(det.outline, BOX_TRUE_OUTLINE)) == "good"
     js = det.to_json()
-    assert set(js) == {"found", "score", "inliers", "outline", "homography"} and len(js["outline"]) == 4
+    assert set(js) == {"found", "score", "inliers", "outline", "homography", "confident", "confidence"}
+    assert len(js["outline"]) == 4 and js["confident"] and det.confident
+    conf = js["confidence"]
+    assert conf["inlier_ratio"] > 0.8 and conf["log10_nfa"] < -20 and 1.0 <= conf["anisotropy"] < 2.0
+    assert 0.4 < conf["scale"] < 0.8  # the box is about 0.6 of its training size in the scene
 
 
 def test_no_object_in_a_flat_or_unrelated_scene(box_images, graf_crop):
@@ -59,3 +64,52 @@ def test_color_contour_baseline_on_a_coloured_target():
     assert cov > 0.75
     empty = rng.integers(60, 120, (240, 320, 3)).astype(np.uint8)
     assert not rec.detect(empty).found
+
+
+def _turned_box(box, squeeze):
+    """The box turned about its vertical axis (narrower, in perspective) on a grey 640x480 wall."""
+    from seeknav.vision.homography import rectangle
+
+    h, w = box.shape
+    x1 = 200 + w * squeeze * 1.6
+    dst = np.float32([[200, 120], [x1, 150], [x1, 330], [200, 360]])
+    H = cv2.getPerspectiveTransform(rectangle(w, h).astype(np.float32), dst)
+    return cv2.warpPerspective(box, H, (640, 480), borderValue=110), dst
+
+
+def test_synthesized_views_recognize_an_oblique_box_the_frontal_model_misses(box_images):
+    from seeknav.vision.affine_views import DEFAULT_TILTS
+    from seeknav.vision.recognition import make_recognizer
+
+    box, _ = box_images
+    scene, true = _turned_box(box, 0.25)  # about 65 degrees off the box's normal
+    frontal = make_recognizer("harris-sift", [box], rng=np.random.default_rng(0))
+    views = make_recognizer("harris-sift", [box], rng=np.random.default_rng(0), tilts=DEFAULT_TILTS)
+    miss = frontal.detect(scene, rng=np.random.default_rng(0))
+    hit = views.detect(scene, rng=np.random.default_rng(0))
+    assert not miss.confident and miss.inliers < 8
+    assert hit.found and hit.confident and hit.inliers >= 50
+    assert grade_outline(outline_coverage(hit.outline, true)) == "good"
+    assert 2.0 < hit.confidence.anisotropy < 3.0  # the oblique view shows in the conditioning
+
+
+def test_confidence_counts_few_consistent_matches_and_refuses_a_fluke_or_a_mirror():
+    from seeknav.vision.homography import rectangle
+    from seeknav.vision.recognition import detection_confidence
+
+    outline = rectangle(300, 200)
+    oblique = np.array([[0.45, 0.0, 200.0], [-0.1, 0.9, 120.0], [-0.0008, 0.0, 1.0]])
+    far = detection_confidence(oblique, correspondences=9, inliers=8, model_outline=outline, scene_size=(640, 480))
+    assert far.confident and far.inlier_ratio == pytest.approx(8 / 9) and far.anisotropy > 1.2
+    fluke = detection_confidence(np.eye(3), correspondences=6, inliers=4, model_outline=outline,
+                                 scene_size=(640, 480))
+    assert not fluke.confident and fluke.log10_nfa > 0
+    # more inliers among the same matches are always more convincing
+    assert (detection_confidence(oblique, correspondences=30, inliers=20, model_outline=outline,
+                                 scene_size=(640, 480)).log10_nfa
+            < detection_confidence(oblique, correspondences=30, inliers=10, model_outline=outline,
+                                   scene_size=(640, 480)).log10_nfa)
+    mirror = np.diag([-1.0, 1.0, 1.0]) @ np.eye(3) + np.array([[0, 0, 400.0], [0, 0, 0], [0, 0, 0]])
+    flipped = detection_confidence(mirror, correspondences=40, inliers=40, model_outline=outline,
+                                   scene_size=(640, 480))
+    assert flipped.anisotropy == float("inf") and not flipped.confident

@@ -10,7 +10,21 @@ coordinates. So the model holds what recurs across views and what only some view
 
 Detection: scene features are matched to the model (two-way ratio test: the *score*); at
 ``score >= min_score`` the object is recognized (the humanoid paper's N = 5); a robust
-homography then gives the outline in the scene.
+homography then gives the outline in the scene (:func:`seeknav.vision.pair.fit_pair`).
+
+With ``tilts`` the model also holds the features of simulated oblique views of the reference
+image (affine view synthesis, :mod:`seeknav.vision.affine_views`), so a poster seen at 45-60
+degrees off its normal still matches; the ratio test is then FGINN (several descriptors of one
+place do not veto each other).
+
+How sure a detection is (:func:`detection_confidence`): the score alone does not say, since it
+grows with range, texture and viewpoint. A detection also carries the inlier ratio, the
+homography's conditioning (the anisotropy of its local affine map: about ``1 / cos`` of the
+viewing angle, large for a degenerate fit) and the a-contrario number of false alarms of its
+inliers (Moisan and Stival 2004): the expected number of sets of that many matches agreeing
+with some homography by chance in a scene of random matches. ``confident`` is the recommended
+gate: few but mutually consistent matches of a far, oblique object count; five matches that
+pass the score with four of them on a homography do not.
 
 The colour-contour baseline (:class:`ColorContourRecognizer`, the humanoid paper's earlier
 method) sits behind the same :class:`Recognizer` interface.
@@ -19,10 +33,14 @@ References
 ----------
 D. G. Lowe, "Distinctive image features from scale-invariant keypoints", IJCV 60(2), 2004,
 section 7 (object recognition by clustered matches and a geometric fit).
+L. Moisan and B. Stival, "A probabilistic criterion to detect rigid point matches between two
+images and estimate the fundamental matrix", IJCV 57(3), 2004 (the number of false alarms).
+J.-M. Morel and G. Yu, "ASIFT", SIAM J. Imaging Sciences 2(2), 2009 (affine view synthesis).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol, Sequence
 
@@ -31,9 +49,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seeknav.errors import BadInput
+from seeknav.vision.affine_views import synthesized_features
 from seeknav.vision.features import Features, create_method, normalize_rows
 from seeknav.vision.homography import (
-    estimate_homography,
     is_convex_quad,
     outline_from_homography,
     polygon_area,
@@ -41,10 +59,14 @@ from seeknav.vision.homography import (
     rectangle,
 )
 from seeknav.vision.image import check_gray
-from seeknav.vision.matching import DEFAULT_MIN_SCORE, DEFAULT_RATIO, Matches, match_features
+from seeknav.vision.matching import DEFAULT_MIN_SCORE, DEFAULT_RATIO, Matches
+from seeknav.vision.pair import SYNTHESIS_SEPARATION, MatchOptions, fit_pair
 
 __all__ = [
     "Detection",
+    "Confidence",
+    "detection_confidence",
+    "homography_anisotropy",
     "Recognizer",
     "ObjectModel",
     "train_object_model",
@@ -74,6 +96,8 @@ class Detection:
         Maps model (reference image) pixels into scene pixels.
     matches : Matches
         The model-to-scene matches (empty for the colour baseline).
+    confidence : Confidence or None
+        How sure the geometric fit is (feature models with a homography; ``None`` otherwise).
     """
 
     found: bool
@@ -82,16 +106,137 @@ class Detection:
     outline: NDArray[np.float64] | None = None
     homography: NDArray[np.float64] | None = None
     matches: Matches = field(default_factory=Matches.empty)
+    confidence: "Confidence | None" = None
+
+    @property
+    def confident(self) -> bool:
+        """Found, and its homography is meaningful (see :func:`detection_confidence`)."""
+        return bool(self.found and self.confidence is not None and self.confidence.confident)
 
     def to_json(self) -> dict[str, Any]:
-        """A JSON-friendly dict: ``found, score, inliers, outline, homography``."""
+        """A JSON-friendly dict: ``found, score, inliers, outline, homography``, then
+        ``confident`` and ``confidence`` (a dict of :class:`Confidence`'s fields, or null)."""
         return {
             "found": bool(self.found),
             "score": int(self.score),
             "inliers": int(self.inliers),
             "outline": None if self.outline is None else np.round(self.outline, 3).tolist(),
             "homography": None if self.homography is None else self.homography.tolist(),
+            "confident": self.confident,
+            "confidence": None if self.confidence is None else self.confidence.to_json(),
         }
+
+
+@dataclass(frozen=True)
+class Confidence:
+    """How sure a homography-backed detection is.
+
+    Attributes
+    ----------
+    inlier_ratio : float
+        Inliers over the correspondences the homography was fitted on, in ``[0, 1]``.
+    anisotropy : float
+        Ratio of the singular values of the homography's local affine map at the object's centre
+        (``>= 1``; about ``1 / cos(angle)`` for a plane seen ``angle`` off its normal); ``inf``
+        when the map is singular or flips the object over.
+    scale : float
+        Square root of the outline's area in the scene over its area in the model: how large the
+        object appears relative to its training view.
+    log10_nfa : float
+        Decimal log of the a-contrario number of false alarms of the inliers (negative:
+        unlikely to be chance).
+    confident : bool
+        ``log10_nfa < max_log10_nfa`` and ``anisotropy <= max_anisotropy`` (the defaults of
+        :func:`detection_confidence`).
+    """
+
+    inlier_ratio: float
+    anisotropy: float
+    scale: float
+    log10_nfa: float
+    confident: bool
+
+    def to_json(self) -> dict[str, Any]:
+        def num(v: float) -> float | None:
+            return round(float(v), 4) if math.isfinite(v) else None
+
+        return {"inlier_ratio": num(self.inlier_ratio), "anisotropy": num(self.anisotropy),
+                "scale": num(self.scale), "log10_nfa": num(self.log10_nfa), "confident": bool(self.confident)}
+
+
+def homography_anisotropy(H: np.ndarray, point: np.ndarray) -> float:
+    """Singular-value ratio of the Jacobian of ``H`` at ``point`` (model pixels), ``inf`` when it is
+    singular or reverses orientation (a mirrored object is no view of a plane)."""
+    Hm = np.asarray(H, dtype=np.float64)
+    x, y = float(point[0]), float(point[1])
+    w = Hm[2, 0] * x + Hm[2, 1] * y + Hm[2, 2]
+    if abs(w) < 1e-12:
+        return math.inf
+    u = (Hm[0, 0] * x + Hm[0, 1] * y + Hm[0, 2]) / w
+    v = (Hm[1, 0] * x + Hm[1, 1] * y + Hm[1, 2]) / w
+    J = np.array([[Hm[0, 0] - u * Hm[2, 0], Hm[0, 1] - u * Hm[2, 1]],
+                  [Hm[1, 0] - v * Hm[2, 0], Hm[1, 1] - v * Hm[2, 1]]]) / w
+    if np.linalg.det(J) <= 0:
+        return math.inf
+    s = np.linalg.svd(J, compute_uv=False)
+    return float(s[0] / s[1]) if s[1] > 1e-12 else math.inf
+
+
+def _log10_nfa(n: int, k: int, threshold: float, area: float) -> float:
+    """log10 of ``(n - 4) C(n, k) C(k, 4) p^(k - 4)``, ``p = pi threshold^2 / area``: the expected
+    number of k-subsets of n random matches that one homography (from 4 of them) explains."""
+    if k < 4 or n < k:
+        return math.inf
+    p = min(1.0, math.pi * threshold * threshold / max(area, 1.0))
+    lc = lambda a, b: (math.lgamma(a + 1) - math.lgamma(b + 1) - math.lgamma(a - b + 1))  # noqa: E731
+    return (math.log(max(n - 4, 1)) + lc(n, k) + lc(k, 4) + (k - 4) * math.log(p)) / math.log(10.0)
+
+
+def detection_confidence(H: np.ndarray, *, correspondences: int, inliers: int, model_outline: np.ndarray,
+                         scene_size: tuple[int, int], threshold: float = 3.0, max_log10_nfa: float = -1.0,
+                         max_anisotropy: float = 6.0) -> Confidence:
+    """The confidence of a detection whose homography ``H`` maps the model into the scene.
+
+    Parameters
+    ----------
+    H
+        3x3, model pixels to scene pixels.
+    correspondences, inliers
+        Matches the homography was fitted on, and how many of them agree with it.
+    model_outline
+        ``(4, 2)`` the object in the model image (its centre is where the conditioning is taken).
+    scene_size
+        ``(width, height)`` of the scene, pixels (the area random matches fall in).
+    threshold
+        The inlier threshold, pixels.
+    max_log10_nfa, max_anisotropy
+        The gate of ``confident``: at most one chance configuration in ten, and a view less
+        oblique than about 80 degrees.
+
+    Returns
+    -------
+    Confidence
+
+    Examples
+    --------
+    >>> c = detection_confidence(np.eye(3), correspondences=40, inliers=36,
+    ...                          model_outline=rectangle(100, 100), scene_size=(640, 480))
+    >>> c.confident, c.anisotropy, round(c.inlier_ratio, 2)
+    (True, 1.0, 0.9)
+    >>> detection_confidence(np.eye(3), correspondences=5, inliers=4, model_outline=rectangle(100, 100),
+    ...                      scene_size=(640, 480)).confident
+    False
+    """
+    outline = np.asarray(model_outline, np.float64)
+    aniso = homography_anisotropy(H, outline.mean(axis=0))
+    scene_outline = project_points(H, outline)
+    a_model = polygon_area(outline)
+    scale = (math.sqrt(polygon_area(scene_outline) / a_model)
+             if np.isfinite(scene_outline).all() and a_model > 0 else math.nan)
+    nfa = _log10_nfa(int(correspondences), int(inliers), float(threshold), float(scene_size[0] * scene_size[1]))
+    ratio = inliers / correspondences if correspondences else 0.0
+    return Confidence(float(ratio), aniso, float(scale), float(nfa),
+                      bool(nfa < max_log10_nfa and aniso <= max_anisotropy))
 
 
 class Recognizer(Protocol):
@@ -165,7 +310,7 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
                        options: dict[str, Any] | None = None, outline: np.ndarray | None = None,
                        rng: np.random.Generator, ratio: float = DEFAULT_RATIO,
                        min_view_inliers: int = DEFAULT_MIN_SCORE, min_support: int = 1,
-                       name: str = "") -> ObjectModel:
+                       name: str = "", tilts: Sequence[float] = ()) -> ObjectModel:
     """Build an object model from one or several grey images of the object.
 
     Parameters
@@ -187,6 +332,10 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
         Keep only clusters seen in at least this many views (1 keeps everything).
     name
         A label.
+    tilts
+        Also describe simulated oblique views of the reference image at these tilts
+        (:func:`~seeknav.vision.affine_views.synthesized_features`; e.g.
+        :data:`~seeknav.vision.affine_views.DEFAULT_TILTS`); empty: the reference view only.
 
     Returns
     -------
@@ -198,7 +347,7 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
     ref_img = check_gray(images[0], name="training image 1")
     h, w = ref_img.shape
     ref_outline = rectangle(w, h) if outline is None else np.asarray(outline, dtype=np.float64)
-    ref = extractor(ref_img)
+    ref = synthesized_features(extractor, ref_img, tilts=tilts) if len(tilts) else extractor(ref_img)
     clusters: list[list[np.ndarray]] = [[d] for d in ref.descriptors]
     pts = [ref.points]
     scales = [ref.scales]
@@ -208,12 +357,9 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
     n_views = 1
     for k, img in enumerate(images[1:], start=2):
         view = extractor(check_gray(img, name=f"training image {k}"))
-        m = match_features(ref, view, ratio=ratio)
-        if len(m) < max(4, min_view_inliers):
-            continue
-        pa, pb = m.points(ref, view)
-        hom = estimate_homography(pa, pb, rng=rng)
-        if not hom.found or hom.n_inliers < min_view_inliers:
+        fit = fit_pair(ref, view, rng=rng, options=MatchOptions(ratio=ratio))
+        m, hom = fit.matches, fit.homography
+        if len(m) < max(4, min_view_inliers) or not hom.found or hom.n_inliers < min_view_inliers:
             continue
         n_views += 1
         inl = hom.inliers
@@ -262,35 +408,49 @@ class FeatureRecognizer:
         Recognized at this many two-way matches (the paper's N).
     threshold
         Homography inlier threshold, pixels.
+    match_options
+        The rest of the matching and fitting (:class:`~seeknav.vision.pair.MatchOptions`; its
+        ``ratio`` and ``threshold`` are the two above).
     """
 
     def __init__(self, model: ObjectModel, *, ratio: float = DEFAULT_RATIO, min_score: int = DEFAULT_MIN_SCORE,
-                 threshold: float = 3.0) -> None:
+                 threshold: float = 3.0, match_options: MatchOptions | None = None) -> None:
         self.model = model
         self.ratio = float(ratio)
         self.min_score = int(min_score)
         self.threshold = float(threshold)
+        base = match_options or MatchOptions()
+        self.match_options = MatchOptions(**{**vars(base), "ratio": self.ratio, "threshold": self.threshold})
         self.extractor = model.extractor()
 
-    def detect_features(self, scene: Features, *, rng: np.random.Generator) -> Detection:
-        """Detect the object among already extracted scene features."""
-        m = match_features(self.model.features, scene, ratio=self.ratio)
+    def detect_features(self, scene: Features, *, rng: np.random.Generator, scene_size: tuple[int, int] | None = None
+                        ) -> Detection:
+        """Detect the object among already extracted scene features.
+
+        ``scene_size`` (``(width, height)``, pixels) is the area the confidence's chance model
+        spreads random matches over; default the bounding box of the scene's features.
+        """
+        fit = fit_pair(self.model.features, scene, rng=rng, options=self.match_options)
+        m, hom = fit.matches, fit.homography
         score = len(m)
         found = score >= self.min_score
-        if score < 4:
-            return Detection(found, score, 0, None, None, m)
-        pa, pb = m.points(self.model.features, scene)
-        hom = estimate_homography(pa, pb, rng=rng, threshold=self.threshold)
         if not hom.found:
             return Detection(found, score, 0, None, None, m)
+        if scene_size is None:
+            span = scene.points.max(axis=0) - scene.points.min(axis=0) + 1.0 if len(scene) else np.ones(2)
+            scene_size = (int(span[0]), int(span[1]))
+        conf = detection_confidence(hom.H, correspondences=len(fit.used), inliers=hom.n_inliers,
+                                    model_outline=self.model.outline, scene_size=scene_size,
+                                    threshold=self.threshold)
         outline = outline_from_homography(hom.H, self.model.outline)
         if not is_convex_quad(outline):
-            return Detection(found, score, hom.n_inliers, None, hom.H, m)
-        return Detection(found, score, hom.n_inliers, outline, hom.H, m)
+            return Detection(found, score, hom.n_inliers, None, hom.H, m, conf)
+        return Detection(found, score, hom.n_inliers, outline, hom.H, m, conf)
 
     def detect(self, scene: np.ndarray, *, rng: np.random.Generator) -> Detection:
         """Detect the object in a grey scene image (``(rows, cols)`` uint8 or float32)."""
-        return self.detect_features(self.extractor(scene), rng=rng)
+        img = check_gray(scene, name="scene")
+        return self.detect_features(self.extractor(img), rng=rng, scene_size=(img.shape[1], img.shape[0]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -407,12 +567,16 @@ RECOGNIZER_METHODS = ("color-contour",)
 
 def make_recognizer(method: str, images: Sequence[np.ndarray], *, rng: np.random.Generator,
                     options: dict[str, Any] | None = None, ratio: float = DEFAULT_RATIO,
-                    min_score: int = DEFAULT_MIN_SCORE, outline: np.ndarray | None = None) -> Recognizer:
+                    min_score: int = DEFAULT_MIN_SCORE, outline: np.ndarray | None = None,
+                    tilts: Sequence[float] = ()) -> Recognizer:
     """Train a recognizer by name: a feature method (``harris-sift``, ``sift``, ...) or ``color-contour``.
 
-    Feature methods take grey images; the colour baseline takes BGR images.
+    Feature methods take grey images; the colour baseline takes BGR images. ``tilts``: the model
+    also holds simulated oblique views (see :func:`train_object_model`), matched with FGINN.
     """
     if method == "color-contour":
         return ColorContourRecognizer.train(images, **(options or {}))
-    model = train_object_model(images, method=method, options=options, rng=rng, ratio=ratio, outline=outline)
-    return FeatureRecognizer(model, ratio=ratio, min_score=min_score)
+    model = train_object_model(images, method=method, options=options, rng=rng, ratio=ratio, outline=outline,
+                               tilts=tilts)
+    match = MatchOptions(separation=SYNTHESIS_SEPARATION) if len(tilts) else None
+    return FeatureRecognizer(model, ratio=ratio, min_score=min_score, match_options=match)

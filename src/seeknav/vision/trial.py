@@ -137,19 +137,20 @@ def perturb_scene(image: np.ndarray, *, rng: np.random.Generator) -> tuple[np.nd
 
 
 def _train(manifest: Manifest, *, method: str, options: dict[str, Any], ratio: float, min_score: int,
-           seed: int) -> list[tuple[Any, float]]:
+           seed: int, tilts: Sequence[float]) -> list[tuple[Any, float]]:
     out = []
     for o_idx, obj in enumerate(manifest.objects):
         t0 = time.perf_counter()
         rec = make_recognizer(method, list(obj.images), rng=np.random.default_rng([seed, 0, 0, o_idx]),
-                              options=options, ratio=ratio, min_score=min_score, outline=obj.outline)
+                              options=options, ratio=ratio, min_score=min_score, outline=obj.outline,
+                              tilts=tilts)
         out.append((rec, (time.perf_counter() - t0) * 1000.0))
     return out
 
 
 def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict[str, Any] | None = None,
                trials: int = 3, seed: int = 0, ratio: float | None = None, min_score: int | None = None,
-               min_inliers: int = 0, perturb: bool = False,
+               min_inliers: int = 0, perturb: bool = False, tilts: Sequence[float] = (),
                on_progress: Callable[[int, int], None] | None = None, keep_first: bool = False) -> dict[str, Any]:
     """Run the protocol: every object in every scene, ``trials`` times.
 
@@ -169,6 +170,9 @@ def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict
         Recognized only with at least this many homography inliers as well (0: the score alone).
     perturb
         Perturb each scene per trial (:func:`perturb_scene`).
+    tilts
+        Train each object on simulated oblique views too (see
+        :func:`~seeknav.vision.recognition.make_recognizer`).
     on_progress
         Called as ``on_progress(done, total)`` after each scene of each trial.
     keep_first
@@ -186,7 +190,8 @@ def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict
         raise BadInput(f"must be >= 0, got {min_inliers}", field="--min-inliers")
     ratio = DEFAULT_RATIO if ratio is None else float(ratio)
     min_score = DEFAULT_MIN_SCORE if min_score is None else int(min_score)
-    trained = _train(manifest, method=method, options=options or {}, ratio=ratio, min_score=min_score, seed=seed)
+    trained = _train(manifest, method=method, options=options or {}, ratio=ratio, min_score=min_score, seed=seed,
+                     tilts=() if method == "color-contour" else tilts)
     color = method == "color-contour"
     results: list[dict[str, Any]] = []
     first: dict[tuple[str, str], tuple[Any, np.ndarray, np.ndarray | None, dict]] = {}
@@ -204,7 +209,8 @@ def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict
             for o_idx, (obj, (rec, _)) in enumerate(zip(manifest.objects, trained)):
                 rng = np.random.default_rng([seed, k, s_idx, o_idx])
                 t0 = time.perf_counter()
-                det = rec.detect(image, rng=rng) if color else rec.detect_features(feats, rng=rng)
+                det = (rec.detect(image, rng=rng) if color else
+                       rec.detect_features(feats, rng=rng, scene_size=(image.shape[1], image.shape[0])))
                 ms = feat_ms + (time.perf_counter() - t0) * 1000.0
                 found = bool(det.found and det.inliers >= min_inliers)
                 present = obj.name in scene.truth
@@ -227,7 +233,7 @@ def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict
                 on_progress((k - 1) * len(manifest.scenes) + s_idx + 1, total)
     report = _report(manifest, results, method=method, options=options or {}, trials=trials, seed=seed,
                      ratio=ratio, min_score=min_score, min_inliers=min_inliers, perturb=perturb,
-                     train_ms=[ms for _, ms in trained])
+                     tilts=list(tilts), train_ms=[ms for _, ms in trained])
     if keep_first:
         report["_first"] = first
     return report
