@@ -49,6 +49,24 @@ def test_recognize_command_json_and_model_file(pair, tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["found"]
 
 
+def test_match_with_and_without_views_agree_on_an_easy_pair(pair, capsys):
+    results = []
+    for flag in ("--views", "--no-views"):
+        assert main(["match", str(pair[0]), str(pair[1]), "--json", flag]) == 0
+        results.append(json.loads(capsys.readouterr().out))
+    (v, nv) = results
+    assert v["inliers"] >= nv["inliers"] >= 20  # the views add matches of the same box
+    assert np.allclose(np.array(v["homography"]) @ [0, 0, 1] / (np.array(v["homography"]) @ [0, 0, 1])[2],
+                       [118, 161, 1], atol=6)
+
+
+def test_recognize_json_says_how_sure_it_is(pair, capsys):
+    assert main(["recognize", "--train", str(pair[0]), str(pair[1]), "--views", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["found"] and res["confident"] and res["confidence"]["inlier_ratio"] > 0.8
+    assert res["confidence"]["log10_nfa"] < -10
+
+
 def test_recognize_options_and_scenes_in_any_order(pair, tmp_path, capsys):
     a, b = pair
     assert main(["recognize", "--train", str(a), str(b), "--json", "--min-score", "8"]) == 0

@@ -1,9 +1,13 @@
 """``seeknav match``: match two images and fit the homography from the first to the second.
 
 Features of both images, two-way ratio-test matching by descriptor angle (Hamming for binary
-descriptors), then a USAC homography. ``--json`` prints ``{"matches", "inliers", "homography",
-"time_ms"}``: ``homography`` (a 3x3 list, or null) maps pixels of IMG1 into IMG2, and
-``time_ms`` covers both images' features, the matching and the homography.
+descriptors), then a MAGSAC++ homography (:func:`seeknav.vision.pair.fit_pair`). By default
+IMG1 is also described as seen from oblique viewpoints (affine view synthesis at tilts sqrt(2)
+and 2, :mod:`seeknav.vision.affine_views`; the ratio test is then FGINN), which is what makes
+strongly slanted views of a plane match; ``--no-views`` turns that off (faster, frontal views
+only). ``--json`` prints ``{"matches", "inliers", "homography", "time_ms"}``: ``homography``
+(a 3x3 list, or null) maps pixels of IMG1 into IMG2, and ``time_ms`` covers both images'
+features (with IMG1's views), the matching and the homography.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("image2", type=Path)
     add_method(p)
     p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--views", action=argparse.BooleanOptionalAction, default=True,
+                   help="also describe IMG1 seen obliquely (affine view synthesis; default on)")
     p.add_argument("--draw", type=Path, default=None, metavar="FILE", help="write a picture of the matches (PNG)")
     add_seed(p, 0)
     add_json(p)
@@ -34,21 +40,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from seeknav.errors import BadInput
     from seeknav.io.images import read_gray
+    from seeknav.vision.affine_views import DEFAULT_TILTS, synthesized_features
     from seeknav.vision.features import create_method
-    from seeknav.vision.homography import estimate_homography
-    from seeknav.vision.matching import match_features
+    from seeknav.vision.pair import SYNTHESIS_SEPARATION, MatchOptions, fit_pair
 
     if args.draw is not None:
         ensure_out_file(args.draw, "--draw")
     a, b = read_gray(args.image1), read_gray(args.image2)
     method = create_method(args.method, **method_options(args))
     rng = np.random.default_rng(args.seed)
+    if not 0 < args.ratio <= 1:
+        raise BadInput(f"must be in (0, 1], got {args.ratio}", field="--ratio")
     t0 = time.perf_counter()
-    fa, fb = method(a), method(b)
-    m = match_features(fa, fb, ratio=args.ratio)
-    pa, pb = m.points(fa, fb)
-    hom = estimate_homography(pa, pb, rng=rng)
+    fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if args.views else method(a)
+    fb = method(b)
+    fit = fit_pair(fa, fb, rng=rng, options=MatchOptions(
+        ratio=args.ratio, separation=SYNTHESIS_SEPARATION if args.views and not method.binary else None))
+    m, hom = fit.matches, fit.homography
     ms = (time.perf_counter() - t0) * 1000.0
     result = {"matches": len(m), "inliers": hom.n_inliers,
               "homography": None if hom.H is None else hom.H.tolist(), "time_ms": round(ms, 3)}
@@ -56,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         from seeknav.io.images import write_image
         from seeknav.viz.matches import draw_matches
 
+        pa, pb = fit.used.points(fa, fb)
         write_image(args.draw, draw_matches(a, b, pa, pb, inliers=hom.inliers))
     if args.json:
         print_json(result)

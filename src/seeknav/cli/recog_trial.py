@@ -21,7 +21,8 @@ axis; bilinear, border replicated); the true outlines move with the warp.
 
 Writes ``DIR/recog_trial.json`` (one record per object x scene x trial: ``found``, ``score``,
 ``inliers``, ``coverage``, ``grade``, ``time_ms`` = the scene's features plus this object's
-matching and homography, and the estimated ``outline``; then per-cell and overall summaries)
+matching and homography, ``confident`` (the detection's confidence gate, see ``seeknav
+recognize``) and the estimated ``outline``; then per-cell and overall summaries)
 and ``DIR/recog_trial.md`` (the study's table: a row per object, a column per scene, cells such
 as ``3/3 good``: recognized in 3 of 3 trials, every outline good). ``--draw`` also writes
 ``DIR/pictures/<scene>--<object>.png`` for the first trial (true outline blue, estimate green).
@@ -90,6 +91,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="also require this many homography inliers to count as recognized (default 0: off)")
     p.add_argument("--perturb", action="store_true",
                    help="give each trial its own slightly changed photograph of each scene (see above)")
+    p.add_argument("--views", action="store_true",
+                   help="also train on simulated oblique views of each reference image (affine view synthesis)")
     p.add_argument("--draw", action="store_true", help="write DIR/pictures/<scene>--<object>.png for trial 1")
     add_seed(p, 0)
     add_json(p)
@@ -100,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.errors import BadInput
     from seeknav.io.atomic import write_json_atomic, write_text_atomic
     from seeknav.io.recog_manifest import load_manifest
+    from seeknav.vision.affine_views import DEFAULT_TILTS
     from seeknav.vision.trial import markdown_table, run_trials
 
     if args.trials < 1:
@@ -109,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
     with progress(args.trials * len(manifest.scenes), "recognition trials") as update:
         report = run_trials(manifest, method=args.method, options=options, trials=args.trials, seed=args.seed,
                             ratio=args.ratio, min_score=args.min_score, min_inliers=args.min_inliers,
-                            perturb=args.perturb, on_progress=lambda done, _total: update(done),
+                            perturb=args.perturb, tilts=DEFAULT_TILTS if args.views else (), on_progress=lambda done, _total: update(done),
                             keep_first=args.draw)
     first = report.pop("_first", None)
     out = ensure_out_dir(args.out)

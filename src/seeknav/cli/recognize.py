@@ -8,7 +8,13 @@ see ``--save-model``). Each scene gives one JSON object (with
 ``score >= --min-score``), ``inliers``, ``outline`` (four [x, y] corners in the scene, or
 null), ``homography`` (model to scene, or null) and ``time_ms`` (scene features, matching,
 homography). ``--draw DIR`` writes ``DIR/<scene>-matches.png`` and ``DIR/<scene>-outline.png``.
-``--method color-contour`` runs the colour-contour baseline instead.
+``--method color-contour`` runs the colour-contour baseline instead. ``--views`` also trains on
+simulated oblique views of the reference image (affine view synthesis at tilts sqrt(2) and 2),
+for objects seen at 45-60 degrees off their normal.
+
+Each result also says how sure it is: ``confident`` (the recommended gate) and ``confidence``
+(``inlier_ratio``, ``anisotropy`` of the homography, apparent ``scale``, ``log10_nfa``; null
+without a homography), see :func:`seeknav.vision.recognition.detection_confidence`.
 """
 
 from __future__ import annotations
@@ -39,6 +45,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
     p.add_argument("--min-score", type=int, default=DEFAULT_MIN_SCORE,
                    help=f"recognized at this many two-way matches (default {DEFAULT_MIN_SCORE})")
+    p.add_argument("--views", action="store_true",
+                   help="also train on simulated oblique views of the reference image (affine view synthesis)")
     p.add_argument("--save-model", type=Path, default=None, metavar="FILE", help="write the trained model (.npz)")
     p.add_argument("--draw", type=Path, default=None, metavar="DIR", help="write match and outline pictures here")
     add_seed(p, 0)
@@ -67,6 +75,7 @@ def _scenes_anywhere(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from seeknav.errors import BadInput
     from seeknav.io.images import read_color, read_gray, write_image
+    from seeknav.vision.affine_views import DEFAULT_TILTS
     from seeknav.vision.recognition import FeatureRecognizer, make_recognizer
 
     if not args.scenes:
@@ -90,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         images = [read_color(p) if color else read_gray(p) for p in args.train]
         recognizer = make_recognizer(args.method, images, rng=rng, options=method_options(args),
-                                     ratio=args.ratio, min_score=args.min_score)
+                                     ratio=args.ratio, min_score=args.min_score,
+                                     tilts=DEFAULT_TILTS if args.views and not color else ())
     if args.save_model is not None:
         if color:
             raise BadInput("the colour-contour baseline has no model file", field="--save-model")
@@ -106,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
             det, scene_feats = recognizer.detect(scene, rng=rng), None
         else:
             scene_feats = recognizer.extractor(scene)
-            det = recognizer.detect_features(scene_feats, rng=rng)
+            det = recognizer.detect_features(scene_feats, rng=rng, scene_size=(scene.shape[1], scene.shape[0]))
         ms = (time.perf_counter() - t0) * 1000.0
         result = {"scene": str(scene_path), **det.to_json(), "time_ms": round(ms, 3)}
         if args.draw is not None:
