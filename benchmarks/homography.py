@@ -1,21 +1,34 @@
-"""Homography accuracy and speed of every seeknav feature method beside plain OpenCV SIFT.
+"""Homography accuracy and speed of harris-sift and its variants beside plain OpenCV SIFT, judged
+leave-one-sequence-out so that a choice made on some sequences is scored on another.
 
-On the Oxford affine sequences in the shared data (``images/oxford_affine``: bikes, boat, graf,
-leuven), each img1 is matched against img2..img6 and the estimated homography compared with the
-ground truth ``H1toNp``: a pair is correct when the mean error of the four image corners is at
-most 3 px (the HPatches measure). Each seeknav method runs its full pipeline (features of both
-images, two-way ratio-test matching at 0.8, a MAGSAC++ homography refined on its inliers); the
-peer is plain OpenCV SIFT (``cv2.SIFT_create`` defaults, one-way ratio test 0.8, ``cv2.RANSAC``
-at 3 px). All run in the same process on one thread, interleaved pair by pair; the time per pair
-covers both images' features, the matching and the homography. Also: box.png found in
-box_in_scene.png (outline graded against a hand-checked reference outline), and the time of
-harris-sift features on 640x480 frames beside OpenCV SIFT's detect-and-compute on the same frames.
+Data: the four Oxford affine sequences of the shared data (``images/oxford_affine``: bikes,
+boat, graf, leuven; img1 against img2..img6, correct at a mean corner error <= 3 px, the
+HPatches measure) and the thirteen EVD extreme-viewpoint pairs in ``benchmarks/data/evd`` (see
+its PROVENANCE.md; one pair per sequence, correct at <= 5 px as hand-annotated ground truth
+is judged). Every pair's error is the mean distance of img1's four corners mapped by the
+estimated and the true homography.
+
+Variants of harris-sift (each a feature configuration and :class:`seeknav.vision.pair.MatchOptions`),
+run through the library's one pair pipeline (:func:`seeknav.vision.pair.fit_pair`): the previous
+default (``before``), FGINN ratio test, RootSIFT, guided matching, a larger MAGSAC++ threshold,
+affine view synthesis of img1 (the model side: ASIFT tilt 2, or tilts sqrt(2) and 2), and
+combinations.
+The peer is plain OpenCV SIFT (``cv2.SIFT_create`` defaults, one-way ratio test 0.8,
+``cv2.RANSAC`` at 3 px). All run in one process on one thread; a pair's time covers both images'
+features (img1's with its synthesized views), the matching and the homography.
+
+Leave-one-sequence-out: for each sequence, the variant with the best mean per-sequence accuracy
+over the *other* sixteen sequences is chosen (ties to the earlier, cheaper variant) and scored on
+the held-out one; the mean of those scores is the estimate of how the selection does on a
+sequence it never saw. Also: box.png found in box_in_scene.png (outline graded against a
+hand-checked reference outline) by the recognizer, and the time of harris-sift features on
+640x480 frames beside OpenCV SIFT's detect-and-compute on the same frames.
 
 Writes ``benchmarks/results/homography.json`` and ``benchmarks/results/homography.md``.
 
 Usage::
 
-    .venv/bin/python benchmarks/homography.py [--repeats 15] [--seed 0] [--methods harris-sift,sift,...]
+    .venv/bin/python benchmarks/homography.py [--repeats 9] [--seed 0] [--variants before,fginn,...]
 """
 
 from __future__ import annotations
@@ -26,6 +39,7 @@ import argparse  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import cv2  # noqa: E402
@@ -36,31 +50,72 @@ from common import machine  # noqa: E402
 from seeknav.data import data_path  # noqa: E402
 from seeknav.io.atomic import write_json_atomic, write_text_atomic  # noqa: E402
 from seeknav.io.images import read_gray  # noqa: E402
-from seeknav.vision.features import create_method, method_names  # noqa: E402
-from seeknav.vision.homography import (  # noqa: E402
-    estimate_homography,
-    grade_outline,
-    mean_corner_error,
-    outline_coverage,
-)
-from seeknav.vision.matching import match_features  # noqa: E402
+from seeknav.vision.affine_views import synthesized_features  # noqa: E402
+from seeknav.vision.features import create_method  # noqa: E402
+from seeknav.vision.homography import grade_outline, mean_corner_error, outline_coverage  # noqa: E402
+from seeknav.vision.pair import MatchOptions, fit_pair  # noqa: E402
 from seeknav.vision.recognition import FeatureRecognizer, train_object_model  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-SEQUENCES = ("bikes", "boat", "graf", "leuven")
+EVD = Path(__file__).resolve().parent / "data" / "evd"
+OXFORD = ("bikes", "boat", "graf", "leuven")
 PEER = "opencv-sift (plain)"
-CORRECT_PX = 3.0
+OXFORD_PX, EVD_PX = 3.0, 5.0
 # box.png in box_in_scene.png: corners (clockwise from the box's top-left) picked by hand on the
 # scene and checked by drawing them over it; the OpenCV sample ships no ground truth.
 BOX_TRUE_OUTLINE = np.array([[118.0, 161.0], [284.0, 175.0], [267.0, 297.0], [88.0, 273.0]])
 
 
-def load_sequence(root: Path, seq: str) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    images = []
-    for i in range(1, 7):
-        path = next(p for p in (root / seq / f"img{i}.ppm", root / seq / f"img{i}.pgm") if p.exists())
-        images.append(read_gray(path))
-    return images, [np.loadtxt(root / seq / f"H1to{i}p") for i in range(2, 7)]
+@dataclass(frozen=True)
+class Variant:
+    """A harris-sift configuration: feature options, img1's synthesized tilts, match options."""
+
+    features: tuple[tuple[str, object], ...] = ()
+    tilts: tuple[float, ...] = ()
+    match: MatchOptions = MatchOptions(separation=None)
+
+
+SQRT2 = 2.0 ** 0.5
+VARIANTS = {  # cheapest first: ties in the leave-one-out choice go to the earlier one
+    "before": Variant(),
+    "fginn": Variant(match=MatchOptions(separation=5.0)),
+    "root": Variant(features=(("root", True),)),
+    "guided": Variant(match=MatchOptions(separation=None, guided_radius=8.0)),
+    "magsac-5px": Variant(match=MatchOptions(separation=None, threshold=5.0)),
+    "fginn+root+guided": Variant(features=(("root", True),), match=MatchOptions(separation=5.0, guided_radius=8.0)),
+    "asift2+fginn": Variant(tilts=(2.0,), match=MatchOptions(separation=5.0)),
+    "asift+fginn": Variant(tilts=(SQRT2, 2.0), match=MatchOptions(separation=5.0)),
+    "asift+fginn+root+guided": Variant(features=(("root", True),), tilts=(SQRT2, 2.0),
+                                       match=MatchOptions(separation=5.0, guided_radius=8.0)),
+}
+
+#: The run's default: each change alone against ``before``, and the view synthesis it needs FGINN for.
+DEFAULT_VARIANTS = ("before", "fginn", "root", "guided", "magsac-5px", "asift+fginn")
+
+
+@dataclass(frozen=True)
+class Pair:
+    sequence: str
+    name: str
+    a: np.ndarray
+    b: np.ndarray
+    H: np.ndarray
+    correct_px: float
+
+
+def load_pairs() -> list[Pair]:
+    """The Oxford pairs (img1 vs img2..6) and the EVD pairs, sequence by sequence."""
+    root = data_path("images", "oxford_affine")
+    pairs = []
+    for seq in OXFORD:
+        images = [read_gray(next(p for p in (root / seq / f"img{i}.ppm", root / seq / f"img{i}.pgm") if p.exists()))
+                  for i in range(1, 7)]
+        pairs += [Pair(seq, f"1-{i}", images[0], images[i - 1], np.loadtxt(root / seq / f"H1to{i}p"), OXFORD_PX)
+                  for i in range(2, 7)]
+    for d in sorted(p for p in EVD.iterdir() if p.is_dir()):
+        pairs.append(Pair(f"evd-{d.name}", "1-2", read_gray(d / "img1.jpg"), read_gray(d / "img2.jpg"),
+                          np.loadtxt(d / "H1to2p"), EVD_PX))
+    return pairs
 
 
 def plain_sift_pair(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
@@ -81,70 +136,96 @@ def plain_sift_pair(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> n
     return H
 
 
-def seeknav_pair(method, a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> np.ndarray | None:
-    fa, fb = method(a), method(b)
-    m = match_features(fa, fb)
-    pa, pb = m.points(fa, fb)
-    return estimate_homography(pa, pb, rng=rng).H
+class FeatureCache:
+    """Features per (configuration, image), with the time they took, so variants share them."""
+
+    def __init__(self) -> None:
+        self._store: dict[tuple, tuple[object, float]] = {}
+        self._methods: dict[tuple, object] = {}
+
+    def get(self, options: tuple, tilts: tuple, key: tuple, image: np.ndarray):
+        k = (options, tilts, key)
+        if k not in self._store:
+            method = self._methods.setdefault(options, create_method("harris-sift", **dict(options)))
+            t0 = time.perf_counter()
+            f = synthesized_features(method, image, tilts=tilts) if tilts else method(image)
+            self._store[k] = (f, time.perf_counter() - t0)
+        return self._store[k]
 
 
-def run_pairs(names: list[str], seed: int) -> dict:
-    root = data_path("images", "oxford_affine")
-    methods = {n: create_method(n) for n in names}
-    runners = {n: (lambda a, b, rng, m=m: seeknav_pair(m, a, b, rng)) for n, m in methods.items()}
-    runners[PEER] = plain_sift_pair
-    warm = np.ascontiguousarray(load_sequence(root, "bikes")[0][0][:200, :200])
-    for run in runners.values():  # compile numba kernels, load caches
-        run(warm, warm, np.random.default_rng(0))
-    per = {n: {"pairs": [], "times_s": []} for n in runners}
-    for seq in SEQUENCES:
-        images, Hs = load_sequence(root, seq)
-        h, w = images[0].shape
-        for j in range(5):
-            for name, run in runners.items():
-                rng = np.random.default_rng([seed, j])
-                t0 = time.perf_counter()
-                H = run(images[0], images[j + 1], rng)
-                dt = time.perf_counter() - t0
-                err = mean_corner_error(H, Hs[j], w, h) if H is not None else float("inf")
-                per[name]["pairs"].append({"sequence": seq, "pair": f"1-{j + 2}",
-                                           "error_px": None if not np.isfinite(err) else round(err, 3),
-                                           "correct": bool(err <= CORRECT_PX)})
-                per[name]["times_s"].append(dt)
-    peer_t = statistics.median(per[PEER]["times_s"])
+def run_pairs(variants: dict[str, Variant], pairs: list[Pair], seed: int) -> dict:
+    cache = FeatureCache()
+    warm = np.ascontiguousarray(pairs[0].a[:200, :200])
+    create_method("harris-sift")(warm)  # compile the numba kernels
+    plain_sift_pair(warm, warm, np.random.default_rng(0))
+    per: dict[str, list[dict]] = {n: [] for n in [*variants, PEER]}
+    for k, p in enumerate(pairs):
+        h, w = p.a.shape
+        for name, v in variants.items():
+            rng = np.random.default_rng([seed, k])
+            fa, ta = cache.get(v.features, v.tilts, (k, "a"), p.a)
+            fb, tb = cache.get(v.features, (), (k, "b"), p.b)
+            t0 = time.perf_counter()
+            fit = fit_pair(fa, fb, rng=rng, options=v.match)
+            dt = time.perf_counter() - t0 + ta + tb
+            H = fit.homography.H
+            err = mean_corner_error(H, p.H, w, h) if H is not None else float("inf")
+            per[name].append({"sequence": p.sequence, "pair": p.name, "error_px": round(err, 3) if np.isfinite(err)
+                              else None, "correct": bool(err <= p.correct_px), "inliers": fit.homography.n_inliers,
+                              "time_s": round(dt, 4)})
+        rng = np.random.default_rng([seed, k])
+        t0 = time.perf_counter()
+        H = plain_sift_pair(p.a, p.b, rng)
+        dt = time.perf_counter() - t0
+        err = mean_corner_error(H, p.H, w, h) if H is not None else float("inf")
+        per[PEER].append({"sequence": p.sequence, "pair": p.name, "error_px": round(err, 3) if np.isfinite(err)
+                          else None, "correct": bool(err <= p.correct_px), "time_s": round(dt, 4)})
+    sequences = list(dict.fromkeys(p.sequence for p in pairs))
+    peer_t = statistics.median(r["time_s"] for r in per[PEER])
     out = {}
-    for name, r in per.items():
-        acc = {seq: float(np.mean([p["correct"] for p in r["pairs"] if p["sequence"] == seq])) for seq in SEQUENCES}
-        med = statistics.median(r["times_s"])
-        out[name] = {"accuracy": acc, "accuracy_overall": float(np.mean([p["correct"] for p in r["pairs"]])),
-                     "median_time_ms": round(med * 1000, 2), "time_ratio_to_peer": round(med / peer_t, 3),
-                     "pairs": r["pairs"]}
-    return out
+    for name, rows in per.items():
+        acc = {s: float(np.mean([r["correct"] for r in rows if r["sequence"] == s])) for s in sequences}
+        med = statistics.median(r["time_s"] for r in rows)
+        out[name] = {"accuracy": acc, "accuracy_mean_of_sequences": float(np.mean(list(acc.values()))),
+                     "pairs_correct": int(sum(r["correct"] for r in rows)), "pairs": len(rows),
+                     "median_time_ms": round(med * 1000, 1), "time_ratio_to_peer": round(med / peer_t, 3),
+                     "results": rows}
+    return {"sequences": sequences, "methods": out, "leave_one_out": leave_one_out(out, list(variants), sequences)}
 
 
-def run_box(names: list[str], seed: int) -> dict:
+def leave_one_out(results: dict, names: list[str], sequences: list[str]) -> dict:
+    """For each held-out sequence, the variant best on the others and its score on the held-out one."""
+    rows = {}
+    for held in sequences:
+        rest = [s for s in sequences if s != held]
+        scores = [np.mean([results[n]["accuracy"][s] for s in rest]) for n in names]
+        chosen = names[int(np.argmax(scores))]  # argmax keeps the first of equal scores
+        rows[held] = {"chosen": chosen, "accuracy": results[chosen]["accuracy"][held]}
+    return {"per_sequence": rows, "mean": float(np.mean([r["accuracy"] for r in rows.values()]))}
+
+
+def run_box(seed: int) -> dict:
+    """The recognizer's defaults: box.png trained, looked for in box_in_scene.png."""
     folder = data_path("images", "opencv_samples")
     box, scene = read_gray(folder / "box.png"), read_gray(folder / "box_in_scene.png")
-    out = {}
-    for name in names:
-        rng = np.random.default_rng(seed)
-        t0 = time.perf_counter()
-        model = train_object_model([box], method=name, rng=rng)
-        det = FeatureRecognizer(model).detect(scene, rng=rng)
-        dt = time.perf_counter() - t0
-        cov = outline_coverage(det.outline, BOX_TRUE_OUTLINE)
-        out[name] = {"found": det.found, "score": det.score, "inliers": det.inliers, "coverage": round(cov, 4),
-                     "grade": grade_outline(cov), "time_ms": round(dt * 1000, 2),
-                     "outline": None if det.outline is None else np.round(det.outline, 2).tolist()}
-    return out
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    model = train_object_model([box], method="harris-sift", rng=rng)
+    det = FeatureRecognizer(model).detect(scene, rng=rng)
+    dt = time.perf_counter() - t0
+    cov = outline_coverage(det.outline, BOX_TRUE_OUTLINE)
+    return {"found": det.found, "score": det.score, "inliers": det.inliers, "coverage": round(cov, 4),
+            "grade": grade_outline(cov), "time_ms": round(dt * 1000, 2),
+            "outline": None if det.outline is None else np.round(det.outline, 2).tolist(),
+            "confidence": det.to_json().get("confidence")}
 
 
-def run_frame_times(repeats: int) -> dict:
-    """harris-sift features vs OpenCV SIFT detect-and-compute on 640x480 frames, interleaved."""
-    root = data_path("images", "oxford_affine")
-    frames = {seq: cv2.resize(load_sequence(root, seq)[0][0], (640, 480), interpolation=cv2.INTER_AREA)
-              for seq in SEQUENCES}
-    hs = create_method("harris-sift")
+def run_frame_times(pairs: list[Pair], repeats: int, options: tuple) -> dict:
+    """harris-sift features (the given options) vs OpenCV SIFT detect-and-compute on 640x480
+    frames (each Oxford sequence's img1, resized), interleaved."""
+    frames = {p.sequence: cv2.resize(p.a, (640, 480), interpolation=cv2.INTER_AREA)
+              for p in pairs if p.sequence in OXFORD and p.name == "1-2"}
+    hs = create_method("harris-sift", **dict(options))
     sift = cv2.SIFT_create()
     rows = {}
     for seq, img in frames.items():
@@ -166,23 +247,33 @@ def run_frame_times(repeats: int) -> dict:
 
 
 def markdown(report: dict) -> str:
-    pairs = report["pairs"]
-    names = list(pairs)
+    res = report["pairs"]
+    seqs, methods, loo = res["sequences"], res["methods"], res["leave_one_out"]
+    names = list(methods)
     lines = [f"# Homography benchmark ({report['machine']['cpu']}, 1 thread)", "",
-             "Oxford affine pairs img1 vs img2..6, correct at a mean corner error <= 3 px.", "",
-             "| method | " + " | ".join(SEQUENCES) + " | overall | median ms/pair | time ratio to peer |",
-             "|---|" + "---|" * (len(SEQUENCES) + 3)]
-    for n in names:
-        r = pairs[n]
-        lines.append(f"| {n} | " + " | ".join(f"{r['accuracy'][s]:.2f}" for s in SEQUENCES)
-                     + f" | {r['accuracy_overall']:.2f} | {r['median_time_ms']:.1f} | {r['time_ratio_to_peer']:.2f} |")
-    lines += ["", "box.png in box_in_scene.png (coverage of the hand-checked outline):", "",
-              "| method | found | score | inliers | coverage | grade | ms |", "|---|---|---|---|---|---|---|"]
-    for n, r in report["box"].items():
-        lines.append(f"| {n} | {r['found']} | {r['score']} | {r['inliers']} | {r['coverage']:.3f} | {r['grade']} "
-                     f"| {r['time_ms']:.1f} |")
+             f"Pairs correct (mean corner error <= {OXFORD_PX:g} px on Oxford img1 vs img2..6, <= {EVD_PX:g} px on "
+             "the EVD pairs), per sequence. Last columns: the variant chosen on the other sequences and its score "
+             "on this one (leave-one-sequence-out).", "",
+             "| sequence | " + " | ".join(names) + " | chosen on the others | its score |",
+             "|---|" + "---|" * (len(names) + 2)]
+    for sq in seqs:
+        row = loo["per_sequence"][sq]
+        lines.append(f"| {sq} | " + " | ".join(f"{methods[n]['accuracy'][sq]:.2f}" for n in names)
+                     + f" | {row['chosen']} | {row['accuracy']:.2f} |")
+    lines.append("| **mean of sequences** | " + " | ".join(f"**{methods[n]['accuracy_mean_of_sequences']:.3f}**"
+                                                      for n in names) + f" | | **{loo['mean']:.3f}** |")
+    lines.append("| pairs correct | " + " | ".join(f"{methods[n]['pairs_correct']}/{methods[n]['pairs']}"
+                                               for n in names) + " | | |")
+    lines.append("| median ms/pair | " + " | ".join(f"{methods[n]['median_time_ms']:.0f}" for n in names) + " | | |")
+    lines.append("| time ratio to peer | " + " | ".join(f"{methods[n]['time_ratio_to_peer']:.2f}" for n in names)
+                 + " | | |")
+    b = report["box"]
+    lines += ["", f"box.png in box_in_scene.png by the recognizer (defaults): found {b['found']}, score {b['score']}, "
+              f"{b['inliers']} inliers, coverage {b['coverage']:.3f} ({b['grade']}), {b['time_ms']:.0f} ms; "
+              f"confidence {b['confidence']}.", ""]
     ft = report["frame_640x480"]
-    lines += ["", "Features of a 640x480 frame: harris-sift vs OpenCV SIFT detect-and-compute (median ms):", "",
+    lines += [f"Features of a 640x480 frame: harris-sift (options {report['frame_options']}) vs OpenCV SIFT "
+              "detect-and-compute (median ms):", "",
               "| frame | harris-sift | features | OpenCV SIFT | features | ratio |", "|---|---|---|---|---|---|"]
     for seq, r in ft["frames"].items():
         lines.append(f"| {seq} img1 | {r['harris_sift_ms']:.1f} | {r['harris_sift_features']} | "
@@ -195,25 +286,37 @@ def markdown(report: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeats", type=int, default=15, help="timing repeats per 640x480 frame")
+    ap.add_argument("--repeats", type=int, default=9, help="timing repeats per 640x480 frame")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--methods", default=",".join(method_names()), help="comma-separated seeknav methods")
+    ap.add_argument("--variants", default=",".join(DEFAULT_VARIANTS),
+                    help=f"comma-separated harris-sift variants (default {','.join(DEFAULT_VARIANTS)}; "
+                         f"all: {','.join(VARIANTS)})")
+    ap.add_argument("--frame-variant", default="before", help="whose feature options the 640x480 timing uses")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    names = [n for n in args.methods.split(",") if n]
+    unknown = [n for n in args.variants.split(",") if n and n not in VARIANTS]
+    if unknown or args.frame_variant not in VARIANTS:
+        ap.error(f"unknown variant(s) {', '.join(unknown or [args.frame_variant])}; known: {', '.join(VARIANTS)}")
+    variants = {n: VARIANTS[n] for n in args.variants.split(",") if n}
     t0 = time.perf_counter()
-    pairs = run_pairs(names, args.seed)
-    box = run_box(names, args.seed)
-    frames = run_frame_times(args.repeats)
-    hs = pairs.get("harris-sift")
+    pairs = load_pairs()
+    res = run_pairs(variants, pairs, args.seed)
+    box = run_box(args.seed)
+    frame_options = VARIANTS[args.frame_variant].features
+    frames = run_frame_times(pairs, args.repeats, frame_options)
+    m, loo = res["methods"], res["leave_one_out"]
     targets = {
-        "harris-sift accuracy >= plain OpenCV SIFT": bool(hs and hs["accuracy_overall"] >= pairs[PEER]["accuracy_overall"]),
+        "leave-one-out harris-sift accuracy >= plain OpenCV SIFT (mean of sequences)":
+            loo["mean"] >= m[PEER]["accuracy_mean_of_sequences"],
         "harris-sift 640x480 features <= 0.5x OpenCV SIFT": frames["median_ratio"] <= 0.5,
-        "box found with a good outline (harris-sift)": bool(box.get("harris-sift", {}).get("grade") == "good"),
+        "box found with a good outline (recognizer defaults)": box["grade"] == "good",
     }
-    report = {"benchmark": "homography", "machine": machine(), "seed": args.seed, "correct_px": CORRECT_PX,
-              "peer": PEER, "pairs": pairs, "box": box, "frame_640x480": frames, "targets": targets,
-              "wall_time_s": round(time.perf_counter() - t0, 1)}
+    report = {"benchmark": "homography", "machine": machine(), "seed": args.seed,
+              "correct_px": {"oxford": OXFORD_PX, "evd": EVD_PX}, "peer": PEER,
+              "variants": {n: {"features": dict(v.features), "tilts": list(v.tilts), "match": vars(v.match)}
+                           for n, v in variants.items()},
+              "pairs": res, "box": box, "frame_options": dict(frame_options), "frame_640x480": frames,
+              "targets": targets, "wall_time_s": round(time.perf_counter() - t0, 1)}
     RESULTS.mkdir(parents=True, exist_ok=True)
     write_json_atomic(RESULTS / "homography.json", report)
     md = markdown(report)

@@ -5,7 +5,7 @@ descriptors), then a MAGSAC++ homography (:func:`seeknav.vision.pair.fit_pair`).
 IMG1 is also described as seen from oblique viewpoints (affine view synthesis at tilts sqrt(2)
 and 2, :mod:`seeknav.vision.affine_views`; the ratio test is then FGINN), which is what makes
 strongly slanted views of a plane match; ``--no-views`` turns that off (faster, frontal views
-only). ``--json`` prints ``{"matches", "inliers", "homography", "time_ms"}``: ``homography``
+only; binary descriptors, ORB and AKAZE, never use the views). ``--json`` prints ``{"matches", "inliers", "homography", "time_ms"}``: ``homography``
 (a 3x3 list, or null) maps pixels of IMG1 into IMG2, and ``time_ms`` covers both images'
 features (with IMG1's views), the matching and the homography.
 """
@@ -54,10 +54,11 @@ def run(args: argparse.Namespace) -> int:
     if not 0 < args.ratio <= 1:
         raise BadInput(f"must be in (0, 1], got {args.ratio}", field="--ratio")
     t0 = time.perf_counter()
-    fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if args.views else method(a)
+    views = args.views and not method.binary  # FGINN, which the views need, is for float descriptors
+    fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if views else method(a)
     fb = method(b)
-    fit = fit_pair(fa, fb, rng=rng, options=MatchOptions(
-        ratio=args.ratio, separation=SYNTHESIS_SEPARATION if args.views and not method.binary else None))
+    fit = fit_pair(fa, fb, rng=rng, options=MatchOptions(ratio=args.ratio,
+                                                         separation=SYNTHESIS_SEPARATION if views else None))
     m, hom = fit.matches, fit.homography
     ms = (time.perf_counter() - t0) * 1000.0
     result = {"matches": len(m), "inliers": hom.n_inliers,
