@@ -21,8 +21,10 @@ Leave-one-sequence-out: for each sequence, the variant with the best mean per-se
 over the *other* sixteen sequences is chosen (ties to the earlier, cheaper variant) and scored on
 the held-out one; the mean of those scores is the estimate of how the selection does on a
 sequence it never saw. Also: box.png found in box_in_scene.png (outline graded against a
-hand-checked reference outline) by the recognizer, and the time of harris-sift features on
-640x480 frames beside OpenCV SIFT's detect-and-compute on the same frames.
+hand-checked reference outline) by the recognizer; a 0.6 m poster rendered by the simulator at
+4 m head-on and at 2 m, 60 degrees off its normal, looked for by a frontal recognizer and by
+one with synthesized views; and the time of harris-sift features on 640x480 frames beside
+OpenCV SIFT's detect-and-compute on the same frames.
 
 Writes ``benchmarks/results/homography.json`` and ``benchmarks/results/homography.md``.
 
@@ -246,6 +248,64 @@ def run_frame_times(pairs: list[Pair], repeats: int, options: tuple) -> dict:
     return {"frames": rows, "median_ratio": round(statistics.median(ratios), 3)}
 
 
+POSTER_CASES = (("4 m head-on", 4.0, 0.0), ("2 m at 60 deg off the normal", 2.0, 60.0))
+POSTER_TEXTURES = ("box.png", "graf.png")
+
+
+def run_posters(seed: int, frames: int) -> dict:
+    """A 0.6 m poster rendered by the simulator for the NAO's 640x480 camera (noise 2 grey levels,
+    pose jittered by 5 cm, 2 deg of bearing, 3 deg of heading), looked for by a recognizer
+    trained on its texture, frontal only and with synthesized views (``make_recognizer(...,
+    tilts=DEFAULT_TILTS)``): frames recognized with an outline graded good."""
+    import math
+
+    from seeknav.assets import texture_path
+    from seeknav.geometry import Pose2
+    from seeknav.sensors.camera import nao_head_camera
+    from seeknav.sim.render import render_view
+    from seeknav.sim.world import Poster, Wall, World
+    from seeknav.vision.affine_views import DEFAULT_TILTS
+    from seeknav.vision.recognition import make_recognizer
+
+    cam = nao_head_camera()
+    rows = []
+    for tex in POSTER_TEXTURES:
+        texture = read_gray(texture_path(tex))
+        w = 0.6
+        h = w * texture.shape[0] / texture.shape[1]
+        bottom = 0.48 - h / 2  # centred on the camera's height
+        poster = Poster("target", (0.0, -w / 2), (0.0, w / 2), bottom, bottom + h, texture, role="target")
+        table = World(walls=(Wall((-0.05, -5.0), (-0.05, 5.0)),), posters=(poster,)).surface_table()
+        corners = np.array([[0, -w / 2, bottom + h], [0, w / 2, bottom + h], [0, w / 2, bottom], [0, -w / 2, bottom]])
+        recs = {"frontal": make_recognizer("harris-sift", [texture], rng=np.random.default_rng(seed)),
+                "views": make_recognizer("harris-sift", [texture], rng=np.random.default_rng(seed),
+                                         tilts=DEFAULT_TILTS)}
+        for label, dist, angle in POSTER_CASES:
+            rng = np.random.default_rng([seed, int(dist * 10), int(angle)])
+            counts = {k: {"good": 0, "confident_good": 0, "inliers": [], "ms": []} for k in recs}
+            for f in range(frames):
+                a = math.radians(angle + rng.uniform(-2, 2))
+                d = dist + rng.uniform(-0.05, 0.05)
+                x, y = d * math.cos(a), d * math.sin(a)
+                pose = Pose2(x, y, math.atan2(-y, -x) + math.radians(rng.uniform(-3, 3)))
+                img = render_view(table, cam, pose, noise_sigma=2.0, rng=rng)
+                true, _ = cam.project_world(corners, pose)
+                for k, rec in recs.items():
+                    t0 = time.perf_counter()
+                    det = rec.detect(img, rng=np.random.default_rng([seed, f]))
+                    counts[k]["ms"].append((time.perf_counter() - t0) * 1000)
+                    good = det.found and grade_outline(outline_coverage(det.outline, true)) == "good"
+                    counts[k]["good"] += int(good)
+                    counts[k]["confident_good"] += int(good and det.confident)
+                    counts[k]["inliers"].append(det.inliers)
+            for k, c in counts.items():
+                rows.append({"texture": tex, "case": label, "recognizer": k, "frames": frames, "good": c["good"],
+                             "confident_good": c["confident_good"],
+                             "median_inliers": float(statistics.median(c["inliers"])),
+                             "median_ms": round(statistics.median(c["ms"]), 1)})
+    return {"rows": rows}
+
+
 def markdown(report: dict) -> str:
     res = report["pairs"]
     seqs, methods, loo = res["sequences"], res["methods"], res["leave_one_out"]
@@ -271,6 +331,15 @@ def markdown(report: dict) -> str:
     lines += ["", f"box.png in box_in_scene.png by the recognizer (defaults): found {b['found']}, score {b['score']}, "
               f"{b['inliers']} inliers, coverage {b['coverage']:.3f} ({b['grade']}), {b['time_ms']:.0f} ms; "
               f"confidence {b['confidence']}.", ""]
+    if report.get("posters"):
+        lines += ["A 0.6 m poster in the simulator (NAO 640x480 camera): frames recognized with a good outline, "
+                  "and of those the confident ones; median inliers and ms per detection:", "",
+                  "| poster | case | recognizer | good | confident and good | median inliers | ms |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in report["posters"]["rows"]:
+            lines.append(f"| {r['texture']} | {r['case']} | {r['recognizer']} | {r['good']}/{r['frames']} | "
+                         f"{r['confident_good']}/{r['frames']} | {r['median_inliers']:.0f} | {r['median_ms']:.0f} |")
+        lines.append("")
     ft = report["frame_640x480"]
     lines += [f"Features of a 640x480 frame: harris-sift (options {report['frame_options']}) vs OpenCV SIFT "
               "detect-and-compute (median ms):", "",
@@ -291,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default=",".join(DEFAULT_VARIANTS),
                     help=f"comma-separated harris-sift variants (default {','.join(DEFAULT_VARIANTS)}; "
                          f"all: {','.join(VARIANTS)})")
+    ap.add_argument("--poster-frames", type=int, default=10, help="simulated frames per poster case (0: skip)")
     ap.add_argument("--frame-variant", default="before", help="whose feature options the 640x480 timing uses")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
@@ -302,6 +372,7 @@ def main(argv: list[str] | None = None) -> int:
     pairs = load_pairs()
     res = run_pairs(variants, pairs, args.seed)
     box = run_box(args.seed)
+    posters = run_posters(args.seed, args.poster_frames) if args.poster_frames > 0 else None
     frame_options = VARIANTS[args.frame_variant].features
     frames = run_frame_times(pairs, args.repeats, frame_options)
     m, loo = res["methods"], res["leave_one_out"]
@@ -311,11 +382,15 @@ def main(argv: list[str] | None = None) -> int:
         "harris-sift 640x480 features <= 0.5x OpenCV SIFT": frames["median_ratio"] <= 0.5,
         "box found with a good outline (recognizer defaults)": box["grade"] == "good",
     }
+    if posters:
+        views = [r for r in posters["rows"] if r["recognizer"] == "views"]
+        targets["simulated 0.6 m poster, good outline in >= 95 % of frames at 4 m head-on and 2 m at 60 deg "
+                "(recognizer with views)"] = all(r["good"] >= 0.95 * r["frames"] for r in views)
     report = {"benchmark": "homography", "machine": machine(), "seed": args.seed,
               "correct_px": {"oxford": OXFORD_PX, "evd": EVD_PX}, "peer": PEER,
               "variants": {n: {"features": dict(v.features), "tilts": list(v.tilts), "match": vars(v.match)}
                            for n, v in variants.items()},
-              "pairs": res, "box": box, "frame_options": dict(frame_options), "frame_640x480": frames,
+              "pairs": res, "box": box, "posters": posters, "frame_options": dict(frame_options), "frame_640x480": frames,
               "targets": targets, "wall_time_s": round(time.perf_counter() - t0, 1)}
     RESULTS.mkdir(parents=True, exist_ok=True)
     write_json_atomic(RESULTS / "homography.json", report)

@@ -113,3 +113,18 @@ def test_confidence_counts_few_consistent_matches_and_refuses_a_fluke_or_a_mirro
     flipped = detection_confidence(mirror, correspondences=40, inliers=40, model_outline=outline,
                                    scene_size=(640, 480))
     assert flipped.anisotropy == float("inf") and not flipped.confident
+
+
+def test_a_model_with_views_needs_confidence_so_unrelated_scenes_stay_unrecognized(box_images, graf_crop,
+                                                                                    boat_crop):
+    from seeknav.vision.affine_views import DEFAULT_TILTS
+    from seeknav.vision.recognition import make_recognizer
+
+    box, scene = box_images
+    rec = make_recognizer("harris-sift", [box], rng=np.random.default_rng(0), tilts=DEFAULT_TILTS)
+    assert rec.require_confidence
+    for other in (graf_crop, boat_crop, np.full((240, 320), 90, np.uint8)):
+        det = rec.detect(other, rng=np.random.default_rng(0))
+        assert not det.found and not det.confident
+    hit = rec.detect(scene, rng=np.random.default_rng(0))
+    assert hit.found and hit.confident and grade_outline(outline_coverage(hit.outline, BOX_TRUE_OUTLINE)) == "good"

@@ -146,8 +146,8 @@ class Confidence:
         Decimal log of the a-contrario number of false alarms of the inliers (negative:
         unlikely to be chance).
     confident : bool
-        ``log10_nfa < max_log10_nfa`` and ``anisotropy <= max_anisotropy`` (the defaults of
-        :func:`detection_confidence`).
+        ``log10_nfa < max_log10_nfa``, ``anisotropy <= max_anisotropy`` (the defaults of
+        :func:`detection_confidence`) and the outline maps to a convex quadrilateral.
     """
 
     inlier_ratio: float
@@ -211,7 +211,7 @@ def detection_confidence(H: np.ndarray, *, correspondences: int, inliers: int, m
         The inlier threshold, pixels.
     max_log10_nfa, max_anisotropy
         The gate of ``confident``: at most one chance configuration in ten, and a view less
-        oblique than about 80 degrees.
+        oblique than about 80 degrees; the outline must also map to a convex quadrilateral.
 
     Returns
     -------
@@ -236,7 +236,7 @@ def detection_confidence(H: np.ndarray, *, correspondences: int, inliers: int, m
     nfa = _log10_nfa(int(correspondences), int(inliers), float(threshold), float(scene_size[0] * scene_size[1]))
     ratio = inliers / correspondences if correspondences else 0.0
     return Confidence(float(ratio), aniso, float(scale), float(nfa),
-                      bool(nfa < max_log10_nfa and aniso <= max_anisotropy))
+                      bool(nfa < max_log10_nfa and aniso <= max_anisotropy and is_convex_quad(scene_outline)))
 
 
 class Recognizer(Protocol):
@@ -411,11 +411,17 @@ class FeatureRecognizer:
     match_options
         The rest of the matching and fitting (:class:`~seeknav.vision.pair.MatchOptions`; its
         ``ratio`` and ``threshold`` are the two above).
+    require_confidence
+        Recognized only when the detection is also ``confident``. A model with synthesized views
+        needs it: its many descriptors give unrelated scenes a score of 5-25 by chance, while
+        the confidence of such scenes stays low.
     """
 
     def __init__(self, model: ObjectModel, *, ratio: float = DEFAULT_RATIO, min_score: int = DEFAULT_MIN_SCORE,
-                 threshold: float = 3.0, match_options: MatchOptions | None = None) -> None:
+                 threshold: float = 3.0, match_options: MatchOptions | None = None,
+                 require_confidence: bool = False) -> None:
         self.model = model
+        self.require_confidence = bool(require_confidence)
         self.ratio = float(ratio)
         self.min_score = int(min_score)
         self.threshold = float(threshold)
@@ -435,13 +441,14 @@ class FeatureRecognizer:
         score = len(m)
         found = score >= self.min_score
         if not hom.found:
-            return Detection(found, score, 0, None, None, m)
+            return Detection(found and not self.require_confidence, score, 0, None, None, m)
         if scene_size is None:
             span = scene.points.max(axis=0) - scene.points.min(axis=0) + 1.0 if len(scene) else np.ones(2)
             scene_size = (int(span[0]), int(span[1]))
         conf = detection_confidence(hom.H, correspondences=len(fit.used), inliers=hom.n_inliers,
                                     model_outline=self.model.outline, scene_size=scene_size,
                                     threshold=self.threshold)
+        found = found and (conf.confident or not self.require_confidence)
         outline = outline_from_homography(hom.H, self.model.outline)
         if not is_convex_quad(outline):
             return Detection(found, score, hom.n_inliers, None, hom.H, m, conf)
@@ -572,11 +579,13 @@ def make_recognizer(method: str, images: Sequence[np.ndarray], *, rng: np.random
     """Train a recognizer by name: a feature method (``harris-sift``, ``sift``, ...) or ``color-contour``.
 
     Feature methods take grey images; the colour baseline takes BGR images. ``tilts``: the model
-    also holds simulated oblique views (see :func:`train_object_model`), matched with FGINN.
+    also holds simulated oblique views (see :func:`train_object_model`), matched with FGINN, and
+    a detection counts as recognized only when it is also confident (``require_confidence``).
     """
     if method == "color-contour":
         return ColorContourRecognizer.train(images, **(options or {}))
     model = train_object_model(images, method=method, options=options, rng=rng, ratio=ratio, outline=outline,
                                tilts=tilts)
     match = MatchOptions(separation=SYNTHESIS_SEPARATION) if len(tilts) else None
-    return FeatureRecognizer(model, ratio=ratio, min_score=min_score, match_options=match)
+    return FeatureRecognizer(model, ratio=ratio, min_score=min_score, match_options=match,
+                             require_confidence=bool(len(tilts)))
