@@ -26,6 +26,8 @@ recognize``) and the estimated ``outline``; then per-cell and overall summaries)
 and ``DIR/recog_trial.md`` (the study's table: a row per object, a column per scene, cells such
 as ``3/3 good``: recognized in 3 of 3 trials, every outline good). ``--draw`` also writes
 ``DIR/pictures/<scene>--<object>.png`` for the first trial (true outline blue, estimate green).
+``--views`` trains each object on simulated oblique views of its reference image as well
+(affine view synthesis); such a recognizer counts only confident detections.
 
 The manifest's format is in :mod:`seeknav.io.recog_manifest`, for example::
 

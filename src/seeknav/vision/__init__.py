@@ -4,13 +4,16 @@ Feature methods (:func:`create_method`): ``harris-sift`` (the humanoid paper's H
 with SIFT descriptors), ``sift``, ``orb``, ``akaze`` (OpenCV) and ``surf`` (a SURF-style
 Fast-Hessian detector with the 64-D Haar descriptor). Matching by descriptor angle with Lowe's
 ratio test and the two-way check (:func:`match_features`); robust homographies and outline
-grading (:mod:`seeknav.vision.homography`); object models, the feature recognizer and the
-colour-contour baseline (:mod:`seeknav.vision.recognition`).
+grading (:mod:`seeknav.vision.homography`); the one match-and-fit pipeline (:func:`fit_pair`);
+affine view synthesis for oblique views (:mod:`seeknav.vision.affine_views`); object models,
+the feature recognizer, its confidence and the colour-contour baseline
+(:mod:`seeknav.vision.recognition`); the recognition trial (:mod:`seeknav.vision.trial`).
 
 Everything here is pure: no files, no printing, no plotting (see :mod:`seeknav.io.keypoints`,
 :mod:`seeknav.io.object_model` and :mod:`seeknav.viz.matches`).
 """
 
+from seeknav.vision.affine_views import DEFAULT_TILTS, synthesized_features
 from seeknav.vision.features import Features, FeatureMethod, create_method, method_names, register_method
 from seeknav.vision.homography import (
     HomographyResult,
@@ -30,13 +33,16 @@ from seeknav.vision.matching import (
     match_features,
     ratio_matches,
 )
+from seeknav.vision.pair import MatchOptions, PairFit, fit_pair
 from seeknav.vision.prefilter import PrefilterOptions, prefilter
 from seeknav.vision.recognition import (
     ColorContourRecognizer,
+    Confidence,
     Detection,
     FeatureRecognizer,
     ObjectModel,
     Recognizer,
+    detection_confidence,
     make_recognizer,
     train_object_model,
 )
@@ -49,5 +55,6 @@ __all__ = [
     "outline_coverage", "grade_outline",
     "PrefilterOptions", "prefilter",
     "ObjectModel", "train_object_model", "FeatureRecognizer", "ColorContourRecognizer", "Detection",
-    "Recognizer", "make_recognizer",
+    "Recognizer", "make_recognizer", "Confidence", "detection_confidence",
+    "MatchOptions", "PairFit", "fit_pair", "DEFAULT_TILTS", "synthesized_features",
 ]

@@ -18,7 +18,9 @@ the image centre (rotation in [-3, 3] degrees, scale in [0.95, 1.05], shift in [
 axis; bilinear, border replicated); the true outlines move with the warp.
 
 :func:`run_trials` returns a JSON-ready report: one record per object x scene x trial
-(``found``, ``score``, ``inliers``, ``coverage``, ``grade``, ``time_ms`` = the scene's features
+(``found``, ``score``, ``inliers``, ``confident`` (see
+:func:`~seeknav.vision.recognition.detection_confidence`), ``coverage``, ``grade``,
+``time_ms`` = the scene's features
 plus this object's matching and homography, and the estimated ``outline``), then per-cell and
 overall summaries; :func:`markdown_table` makes the study's table of it (a row per object, a
 column per scene, cells such as ``3/3 good``: recognized in 3 of 3 trials, every outline good).
