@@ -29,9 +29,9 @@ def test_box_found_good_in_its_scene_and_not_on_a_blank_wall(manifest):
     assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
     found = [r for r in report["results"] if r["scene"] == "cluttered"]
     assert len(found) == 2 and all(r["found"] and r["grade"] == "good" and r["coverage"] > 0.9 for r in found)
-    assert np.allclose(found[0]["outline"], BOX, atol=6)
+    assert np.allclose(found[0]["outline"], BOX, atol=6) and all(r["confident"] for r in found)
     wall = [r for r in report["results"] if r["scene"] == "wall"]
-    assert all(not r["present"] and not r["found"] and r["grade"] is None for r in wall)
+    assert all(not r["present"] and not r["found"] and not r["confident"] and r["grade"] is None for r in wall)
     assert report["summary"]["recognized"] == 2 and report["summary"]["false_positives"] == 0
     table = markdown_table(report)
     assert "| box | 2/2 good | absent, 0/2 |" in table.splitlines()

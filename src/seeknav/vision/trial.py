@@ -223,6 +223,7 @@ def run_trials(manifest: Manifest, *, method: str = "harris-sift", options: dict
                 results.append({
                     "object": obj.name, "scene": scene.name, "trial": k, "present": present,
                     "found": found, "score": int(det.score), "inliers": int(det.inliers),
+                    "confident": bool(det.confident and det.inliers >= min_inliers),
                     "coverage": None if coverage is None else round(float(coverage), 4),
                     "grade": None if coverage is None else grade_outline(coverage),
                     "time_ms": round(ms, 3), "features_ms": round(feat_ms, 3),
