@@ -29,7 +29,7 @@ from seeknav.cli.common import add_json, add_out, add_seed, ensure_out_dir, prin
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("odom", help="laser odometry (PLICP scan-to-scan) over a laser log",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("log", type=Path, metavar="LOG", help="CARMEN log (.log/.log.gz), Mines .dat log or ROS 2 bag")
+    p.add_argument("log", type=Path, metavar="LOG", help="CARMEN log (.log/.clf, plain or .gz/.bz2/.xz), Mines .dat log or ROS 2 bag")
     add_out(p, "odom-out")
     add_seed(p, default=0)
     p.add_argument("--on-error", choices=("raise", "skip"), default="raise",

@@ -54,7 +54,7 @@ __all__ = ["add_parser", "run", "run_slam"]
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("slam", help="laser grid SLAM over a log: trajectory, map and report",
                        description=describe(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("log", type=Path, metavar="LOG", help="CARMEN log (.log/.log.gz), Mines .dat log or ROS 2 bag")
+    p.add_argument("log", type=Path, metavar="LOG", help="CARMEN log (.log/.clf, plain or .gz/.bz2/.xz), Mines .dat log or ROS 2 bag")
     p.add_argument("--method", choices=("graph", "gmapping"), default="graph",
                    help="pose-graph SLAM (graph, the default) or the particle filter (gmapping)")
     add_out(p, "slam-out")
