@@ -9,4 +9,10 @@ The seam types live in :mod:`seeknav.geometry` (``Pose2``, ``wrap_angle``),
 :mod:`seeknav.robot` (the ``Robot`` backend interface).
 """
 
+import os as _os
+
 __version__ = "0.1.0"
+
+# OpenCV's own bound on the pixels of an image it decodes (read once, when cv2 loads): the
+# same as seeknav's (seeknav.limits.MAX_PIXELS), for formats whose header seeknav does not read.
+_os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(1 << 25))

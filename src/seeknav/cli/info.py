@@ -71,11 +71,11 @@ def _bag_topics(path: Path) -> list[dict[str, Any]]:
 
 def _carmen_topics(path: Path) -> list[dict[str, Any]]:
     """CARMEN message names with counts and rates (from each line's ``ipc_timestamp``)."""
-    from seeknav.io.laserlog import open_text
+    from seeknav.io.text import numbered_lines, open_text
 
     stats: dict[str, list[Any]] = {}
     with open_text(path) as fh:
-        for text in fh:
+        for _, text in numbered_lines(fh, source=path):
             tokens = text.split()
             if not tokens or tokens[0].startswith("#"):
                 continue

@@ -46,6 +46,7 @@ import numpy as np
 
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
+from seeknav.limits import check_scan_shape
 from seeknav.io.laserlog import (
     LaserLog,
     LaserLogRecord,
@@ -222,6 +223,7 @@ def _parse_flaser(
     if not range_max > spec.range_min:
         raise BadInput(f"the maximum range {range_max:g} m is not above the laser's minimum {spec.range_min:g} m",
                        source=source, line=line, field="robot_front_laser_max")
+    check_scan_shape(n, range_max, source=source, line=line, field="FLASER")
     expected = 2 + n + 6 + 3
     if len(tokens) != expected:
         raise BadInput(
@@ -253,7 +255,8 @@ def _parse_robotlaser1(tokens: list[str], source: os.PathLike[str], line: int) -
     except ValueError:
         raise BadInput(f"beam count {tokens[8][:20]!r} is not an integer", source=source, line=line,
                        field="num_readings") from None
-    if n < 1 or len(tokens) < 10 + n:
+    check_scan_shape(n, max_range, source=source, line=line, field="ROBOTLASER1")
+    if len(tokens) < 10 + n:
         raise BadInput(f"ROBOTLASER1 says {n} ranges but the line has only {max(len(tokens) - 10, 0)} "
                        "values after the header", source=source, line=line, field="num_readings")
     try:
@@ -268,9 +271,6 @@ def _parse_robotlaser1(tokens: list[str], source: os.PathLike[str], line: int) -
     if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(start_angle)):
         raise BadInput("angular_resolution must be > 0 and start_angle finite", source=source, line=line,
                        field="angular_resolution")
-    if not (math.isfinite(max_range) and max_range > 0):
-        raise BadInput(f"maximum_range must be > 0, got {max_range:g}", source=source, line=line,
-                       field="maximum_range")
     if abs((n - 1) * resolution - fov) > 1.5 * resolution and abs(n * resolution - fov) > 1.5 * resolution:
         raise BadInput(f"{n} beams {resolution:g} rad apart do not span the field of view {fov:g} rad",
                        source=source, line=line, field="num_readings")

@@ -48,17 +48,16 @@ Examples
 
 from __future__ import annotations
 
-import gzip
 import os
-import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Literal
+from typing import IO, ContextManager, Literal
 
 import numpy as np
 
 from seeknav.errors import BadInput
+from seeknav.io import text as text_io
 from seeknav.geometry import Pose2
 from seeknav.robot import Odometry
 from seeknav.sensors.laser import LaserScan
@@ -154,7 +153,7 @@ class LaserLog:
         self.path = Path(path)
         self.on_error = check_on_error(on_error)
         self.skipped: list[BadInput] = []
-        if not self.path.exists():
+        if not self.path.exists() and not self.path.is_symlink():
             raise BadInput("no such file or folder", source=self.path)
 
     @property
@@ -180,36 +179,24 @@ class LaserLog:
 
 
 # --------------------------------------------------------------------------- text helpers
-def open_text(path: Path) -> IO[str]:
-    """Open a plain or gzip-compressed text file (by its magic bytes) for reading."""
-    try:
-        with open(path, "rb") as fh:
-            magic = fh.read(2)
-        if magic == b"\x1f\x8b":
-            return gzip.open(path, "rt", encoding="utf-8", errors="strict")
-        return open(path, encoding="utf-8", errors="strict")
-    except OSError as exc:
-        raise BadInput(f"cannot open: {exc.strerror or exc.__class__.__name__}", source=path) from None
+def open_text(path: str | os.PathLike[str]) -> ContextManager[IO[str]]:
+    """Open a plain, gzip, bzip2 or xz text file (by its magic bytes, on the one opened
+    stream) for reading, decompressed as it is read and bounded; see :mod:`seeknav.io.text`."""
+    return text_io.open_text(path)
 
 
 def numbered_lines(log: LaserLog) -> Iterator[tuple[int, str]]:
     """``(line_number, text)`` for every line of ``log.path``; a broken stream ends the log.
 
-    A truncated gzip stream or undecodable bytes raise :class:`BadInput` (``on_error="raise"``)
-    or are recorded in ``log.skipped`` and end the iteration (``"skip"``).
+    Lines are bounded (:data:`~seeknav.limits.MAX_LINE_CHARS`), and so is the decompressed size.
+    A line too long, a truncated compressed stream or undecodable bytes raise :class:`BadInput`
+    (``on_error="raise"``) or are recorded in ``log.skipped`` and end the iteration (``"skip"``).
     """
-    number = 0
-    with open_text(log.path) as fh:
-        try:
-            for number, text in enumerate(fh, start=1):
-                yield number, text
-        except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
-            log._bad(BadInput(f"the gzip stream is truncated or corrupt ({exc})", source=log.path,
-                              line=number + 1))
-        except UnicodeDecodeError:
-            log._bad(BadInput("not a text file (bytes that are not UTF-8)", source=log.path, line=number + 1))
-        except OSError as exc:
-            log._bad(BadInput(f"cannot read: {exc}", source=log.path, line=number + 1))
+    try:
+        with text_io.open_text(log.path) as fh:
+            yield from text_io.numbered_lines(fh, source=log.path)
+    except BadInput as exc:
+        log._bad(exc)
 
 
 def parse_floats(tokens: Iterable[str], *, source: Path, line: int, field: str) -> np.ndarray:
@@ -239,17 +226,24 @@ def check_ranges(ranges: np.ndarray, *, source: Path, line: int, field: str = "r
 
 # --------------------------------------------------------------------------- format detection
 def _first_message_line(path: Path) -> str | None:
-    try:
-        with open_text(path) as fh:
-            for _ in range(200):
-                text = fh.readline()
-                if not text:
-                    return None
+    """The first line that is neither blank nor a comment, among the first 200, of the one
+    opened (and decompressed) stream; ``None`` when there is none or the text is unreadable.
+
+    Raises
+    ------
+    BadInput
+        The file cannot be opened (missing, not a regular file, ...).
+    """
+    with text_io.open_text(path) as fh:
+        try:
+            for number, text in text_io.numbered_lines(fh, source=path):
                 stripped = text.strip()
                 if stripped and not stripped.startswith("#"):
                     return stripped
-    except (BadInput, OSError, EOFError, zlib.error, UnicodeDecodeError):
-        return None
+                if number >= 200:
+                    break
+        except BadInput:
+            return None
     return None
 
 
@@ -262,7 +256,7 @@ def detect_log_format(path: str | os.PathLike[str]) -> LogFormat:
         The path does not exist, or its content is none of the three formats.
     """
     p = Path(path)
-    if not p.exists():
+    if not p.exists() and not p.is_symlink():
         raise BadInput("no such file or folder", source=p)
     if p.is_dir():
         if (p / "metadata.yaml").is_file():
@@ -279,7 +273,9 @@ def detect_log_format(path: str | os.PathLike[str]) -> LogFormat:
         if len(tokens) >= 24 and all(t.lstrip("-").isdigit() for t in tokens[:24]):
             return "mines"
     name = p.name.lower()
-    if name.endswith((".log", ".log.gz", ".clf", ".clf.gz", ".carmen")):
+    for compressed in (".gz", ".bz2", ".xz"):
+        name = name.removesuffix(compressed)
+    if name.endswith((".log", ".clf", ".carmen")):
         return "carmen"
     if name.endswith(".dat"):
         return "mines"

@@ -17,7 +17,7 @@ import yaml
 
 from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path, write_text_atomic
-from seeknav.io.images import decode_image
+from seeknav.io.images import read_image
 from seeknav.io.text import read_text
 from seeknav.slam.grid import OccupancyGrid
 
@@ -114,15 +114,11 @@ def read_map(yaml_path: str | Path) -> OccupancyGrid:
         thresholds[key] = float(value)
     occ_t, free_t = thresholds["occupied_thresh"], thresholds["free_thresh"]
     image_path = yaml_path.parent / meta["image"]
-    # read through imdecode: cv2.imread prints a warning of its own for a missing file
     try:
-        image_path = image_path.resolve()
-        data = np.fromfile(image_path, dtype=np.uint8) if image_path.is_file() else np.zeros(0, np.uint8)
-    except (OSError, ValueError):  # ValueError: a NUL in the name
-        data = np.zeros(0, np.uint8)
-    img = decode_image(data)[0] if data.size else None
-    if img is None or img.size == 0:
-        raise BadInput(f"cannot read the map image {image_path}", source=yaml_path, field="image")
+        img = read_image(image_path)
+    except BadInput as exc:
+        raise BadInput(f"cannot read the map image {image_path}: {exc.message}", source=yaml_path,
+                       field="image") from None
     p = img.astype(np.float64) / 255.0
     occupancy_p = p if negate else 1.0 - p
     values = np.where(occupancy_p > occ_t, 100, np.where(occupancy_p < free_t, 0, -1)).astype(np.int8)

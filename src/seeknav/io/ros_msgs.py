@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from seeknav.errors import BadInput
 from seeknav.geometry import Pose2
+from seeknav.limits import check_scan_shape
 from seeknav.robot import CameraFrame, Odometry
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
@@ -379,6 +380,7 @@ def image_from_msg(msg: Any) -> NDArray[np.uint8]:
 
 
 def scan_from_msg(msg: Any) -> LaserScan:
+    check_scan_shape(len(msg.ranges), float(msg.range_max), field="LaserScan")
     return LaserScan(
         ranges=np.asarray(msg.ranges, dtype=np.float64),
         angle_min=float(msg.angle_min),

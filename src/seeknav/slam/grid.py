@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from seeknav.geometry import Pose2
+from seeknav.limits import check_cells
 from seeknav.sensors.laser import LaserScan
 
 __all__ = ["OccupancyGrid", "LogOddsModel", "logit", "FREE", "OCCUPIED", "UNKNOWN"]
@@ -144,6 +145,7 @@ class OccupancyGrid:
         rows, cols = int(shape[0]), int(shape[1])
         if rows < 1 or cols < 1:
             raise ValueError(f"shape must be positive, got {shape}")
+        check_cells(rows, cols, field="grid")
         self.resolution = float(resolution)
         self.origin = (float(origin[0]), float(origin[1]))
         self.model = model or LogOddsModel()
@@ -226,6 +228,8 @@ class OccupancyGrid:
         add_bottom = max(0, math.ceil((ymin - lo[1] + margin) / res)) if lo[1] < ymin else 0
         add_right = max(0, math.ceil((hi[0] - xmax + margin) / res)) if hi[0] >= xmax else 0
         add_top = max(0, math.ceil((hi[1] - ymax + margin) / res)) if hi[1] >= ymax else 0
+        rows, cols = self.shape
+        check_cells(rows + add_bottom + add_top, cols + add_left + add_right, field="grid")
         self.logodds = np.pad(self.logodds, ((add_bottom, add_top), (add_left, add_right)))
         self.origin = (self.origin[0] - add_left * res, self.origin[1] - add_bottom * res)
 
