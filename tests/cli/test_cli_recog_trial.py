@@ -121,7 +121,7 @@ QUAD = "[[118, 161], [284, 175], [267, 297], [88, 273]]"
      "expected a list of 2 numbers"),
     (QUAD, "maybe", 7, "scenes[0].objects.box", "'absent' or 'present'"),
     ("      box:", "      bx:", 7, "scenes[0].objects.bx", "unknown object (objects: box)"),
-    ("box_in_scene.png", "no_such_scene.png", 5, "scenes[0].image", "no such image file"),
+    ("box_in_scene.png", "no_such_scene.png", 5, "scenes[0].image", "no such file"),
     ("    train: [", "    trian: [", 2, "objects[0].train", "missing"),
     ("  - name: box", "  - name: my box", 2, "objects[0].name", "expected a name"),
     ("scenes:", "frames: 3\nscenes:", 4, "frames", "unknown field"),

@@ -76,7 +76,9 @@ def test_an_object_model_whose_npy_header_numpy_cannot_read_is_bad_input(tmp_pat
     path.write_bytes(data)
     with pytest.raises(BadInput) as info:
         load_object_model(path)
-    assert numpy_raises in info.value.one_line() and str(path) in info.value.one_line()
+    # a shape beyond the member's bytes is refused on its header, before numpy allocates it
+    needle = "the header claims" if numpy_raises in ("MemoryError", "OverflowError") else numpy_raises
+    assert needle in info.value.one_line() and str(path) in info.value.one_line()
 
 
 def test_an_object_model_member_that_is_no_npy_file_is_bad_input(tmp_path):

@@ -55,7 +55,7 @@ def test_object_model_round_trip_and_corrupt_files(tmp_path, boat_crop):
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
     with pytest.raises(BadInput, match="meta"):
         load_object_model(tmp_path / "other.npz")
-    with pytest.raises(BadInput, match="no such model file"):
+    with pytest.raises(BadInput, match="no such file"):
         load_object_model(tmp_path / "missing.npz")
 
 

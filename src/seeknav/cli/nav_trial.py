@@ -523,9 +523,12 @@ def _goal_lines(source: Any) -> list[int | None]:
     """1-based line of each item of the top-level ``goals`` list of a scenario file ([] if unknown)."""
     import yaml
 
+    from seeknav.errors import BadInput
+    from seeknav.io.text import read_text
+
     try:
-        root = yaml.compose(Path(source).read_text())
-    except (OSError, TypeError, yaml.YAMLError):
+        root = yaml.compose(read_text(source))
+    except (BadInput, TypeError, yaml.YAMLError):
         return []
     for key, value in getattr(root, "value", ()):
         if getattr(key, "value", None) == "goals" and isinstance(value, yaml.SequenceNode):

@@ -290,12 +290,10 @@ def load_manifest(path: str | Path, *, color: bool = False) -> Manifest:
     """
     from seeknav.errors import ConfigError
 
+    from seeknav.io.text import read_text
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read the manifest: {exc.strerror if isinstance(exc, OSError) else exc}",
-                          source=p) from None
+    text = read_text(p, error=ConfigError)
     return parse_manifest(text, source=str(p), base=p.parent, color=color)
 
 

@@ -10,15 +10,19 @@ such an archive, or whose arrays do not fit together, is a one-line :class:`BadI
 from __future__ import annotations
 
 import json
+import math
+import os
 import tokenize
 import zipfile
 import zlib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path
+from seeknav.io.text import open_binary
 from seeknav.vision.features import Features
 from seeknav.vision.recognition import ObjectModel
 
@@ -51,6 +55,52 @@ def save_object_model(path: str | Path, model: ObjectModel) -> Path:
     return target
 
 
+MAX_MODEL_BYTES = 256 << 20
+"""Largest object model read (bytes of the file, and of its arrays once decompressed)."""
+
+
+def _check_member_sizes(z: Any, source: Path) -> None:
+    """Refuse an ``.npz`` whose members decompress to more than :data:`MAX_MODEL_BYTES`, or
+    whose ``.npy`` header claims more bytes than its member holds, before any is read."""
+    total = 0
+    for info in z.zip.infolist():
+        total += info.file_size
+        if total > MAX_MODEL_BYTES:
+            raise BadInput(f"its arrays decompress to more than {MAX_MODEL_BYTES} bytes", source=source)
+        if not info.filename.endswith(".npy"):
+            continue
+        with z.zip.open(info) as member:
+            fmt = np.lib.format
+            try:
+                version = fmt.read_magic(member)
+            except ValueError:  # no .npy file: np.load hands it over as bytes
+                continue
+            read_header = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+            shape, _, dtype = read_header(member)
+            claimed = math.prod(shape) * dtype.itemsize
+            if claimed > info.file_size:
+                raise BadInput(f"the header claims {claimed} bytes, the member holds {info.file_size}",
+                               source=source, field=info.filename.removesuffix(".npy"))
+
+
+def _read_arrays(fh: Any, p: Path) -> dict[str, Any]:
+    """Every member of the ``.npz`` open in ``fh``, each checked by its header first."""
+    try:
+        with np.load(fh, allow_pickle=False) as z:
+            _check_member_sizes(z, p)
+            return {k: z[k] for k in z.files}
+    except BadInput:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error,
+            NotImplementedError, RuntimeError,  # these two: an unsupported or encrypted zip member
+            tokenize.TokenError,  # an .npy header that is not a closed dict (numpy tokenizes it)
+            SyntaxError,  # an .npy dtype such as "(1,f8" (numpy evaluates the shape in it)
+            TypeError,  # an .npy header dict with a key that is not a string, or unhashable
+            OverflowError,  # an .npy shape beyond a C long
+            MemoryError) as exc:  # an .npy header asking for more memory than there is
+        raise BadInput(f"not a readable object model ({exc.__class__.__name__})", source=p) from None
+
+
 def load_object_model(path: str | Path) -> ObjectModel:
     """Read an object model written by :func:`save_object_model`.
 
@@ -60,19 +110,11 @@ def load_object_model(path: str | Path) -> ObjectModel:
         Missing, truncated or corrupt file, a wrong format or version, or inconsistent arrays.
     """
     p = Path(path)
-    if not p.is_file():
-        raise BadInput("no such model file", source=p)
-    try:
-        with np.load(p, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error,
-            NotImplementedError, RuntimeError,  # these two: an unsupported or encrypted zip member
-            tokenize.TokenError,  # an .npy header that is not a closed dict (numpy tokenizes it)
-            SyntaxError,  # an .npy dtype such as "(1,f8" (numpy evaluates the shape in it)
-            TypeError,  # an .npy header dict with a key that is not a string, or unhashable
-            OverflowError,  # an .npy shape beyond a C long
-            MemoryError) as exc:  # an .npy header asking for more memory than there is
-        raise BadInput(f"not a readable object model ({exc.__class__.__name__})", source=p) from None
+    with open_binary(p) as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size > MAX_MODEL_BYTES:
+            raise BadInput(f"{size} bytes, more than the {MAX_MODEL_BYTES} read", source=p)
+        arrays = _read_arrays(fh, p)
     for key, value in arrays.items():  # np.load hands a member that is no .npy file over as bytes
         if not isinstance(value, np.ndarray):
             raise BadInput("not a .npy array", source=p, field=key)

@@ -80,6 +80,7 @@ from seeknav.geometry import Pose2
 from seeknav.robot import CameraFrame, Odometry
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
+from seeknav.io.text import check_regular
 from seeknav.io.ros_msgs import (  # noqa: F401 - the value types and type names are this module's API too
     CAMERA_INFO,
     DETECTION_2D_ARRAY,
@@ -679,6 +680,9 @@ class Ros2BagReader:
             return path.parent
         if not (path.is_dir() and (path / "metadata.yaml").is_file()):
             raise BadInput("not a ROS 2 bag (a folder with metadata.yaml)", source=path)
+        for entry in path.iterdir():  # a pipe or a device as a storage file would block the reader
+            if not entry.is_dir():
+                check_regular(entry)
         return path
 
     def _open(self) -> Any:

@@ -42,6 +42,7 @@ __all__ = [
     "read_text",
     "read_bytes",
     "compression_of",
+    "check_regular",
     "STREAM_ERRORS",
 ]
 
@@ -117,6 +118,20 @@ def open_binary(path: str | os.PathLike[str], *, error: type[BadInput] = BadInpu
     except OSError as exc:
         why = _why(exc, p)
     raise error(why, source=path)
+
+
+def check_regular(path: str | os.PathLike[str], *, error: type[BadInput] = BadInput) -> None:
+    """Refuse ``path`` unless it is a regular file (or a link to one), without opening it;
+    the same one-line reasons as :func:`open_binary`."""
+    p = os.fspath(path)
+    try:
+        why = _not_regular(os.stat(p))
+    except ValueError:
+        why = "not a valid file name"
+    except OSError as exc:
+        why = _why(exc, p)
+    if why is not None:
+        raise error(why, source=path)
 
 
 def compression_of(stream: BinaryIO) -> str | None:
