@@ -19,6 +19,7 @@ from seeknav.errors import BadInput
 from seeknav.io.atomic import atomic_path, write_text_atomic
 from seeknav.io.images import read_image
 from seeknav.io.text import read_text
+from seeknav.io.yaml_lines import Loader
 from seeknav.slam.grid import OccupancyGrid
 
 __all__ = ["write_map", "read_map", "map_image"]
@@ -73,7 +74,7 @@ def read_map(yaml_path: str | Path) -> OccupancyGrid:
     yaml_path = Path(yaml_path)
     text = read_text(yaml_path)
     try:
-        meta = yaml.safe_load(text)
+        meta = yaml.load(text, Loader=Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise BadInput("not valid YAML", source=yaml_path, line=None if mark is None else mark.line + 1) from None

@@ -22,13 +22,27 @@ lab.yaml:2: size: expected a list of 2 numbers, got [1, 'x']
 from __future__ import annotations
 
 import math
+import re
 from typing import Any, Iterator
 
 import yaml
 
 from seeknav.errors import ConfigError
 
-__all__ = ["YamlDoc", "Fields", "describe_value", "read_vector"]
+__all__ = ["Loader", "YamlDoc", "Fields", "describe_value", "read_vector"]
+
+
+class Loader(yaml.SafeLoader):
+    """PyYAML's safe loader that also reads ``1e9`` and ``-2E-3`` as numbers (YAML 1.2 and
+    every JSON reader do; YAML 1.1 asks for a dot in the mantissa and reads ``1e9`` as a
+    string)."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
 
 
 class YamlDoc:
@@ -63,7 +77,7 @@ class YamlDoc:
         self._budget = self.MAX_NODES
         self._open: set[int] = set()
         try:
-            node = yaml.compose(text, Loader=yaml.SafeLoader)
+            node = yaml.compose(text, Loader=Loader)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             problem = getattr(exc, "problem", None) or str(exc)

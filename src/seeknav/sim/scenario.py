@@ -221,23 +221,58 @@ class Scenario:
     faults: Faults = field(default_factory=Faults)
 
 
+MAX_HEIGHT = 100.0
+"""Largest height, width or elevation (metres) of a wall, box, poster or sensor."""
+MAX_MOUNT = 10.0
+"""Farthest a sensor may sit from the robot's centre, metres."""
+MAX_DURATION_S = 86_400.0
+"""Longest script step or fault time, seconds (a day)."""
+ANGLE_DEG = {"min": -3600.0, "max": 3600.0}
+"""The range of an angle given in degrees (ten turns either way)."""
+
+
+def _within(doc: _Doc, f: _Fields, key: str, n: int, default: object, lo: float, hi: float, *,
+            last_max: float | None = None) -> tuple[float, ...]:
+    """``n`` numbers of field ``key``, each in ``[lo, hi]`` (the last in ``[lo, last_max]``
+    when given, or ``[-last_max, last_max]`` when ``lo`` is negative)."""
+    values = f.vector(key, n, default)
+    for i, v in enumerate(values):
+        top = last_max if (last_max is not None and i == n - 1) else hi
+        bottom = -top if lo < 0 else lo
+        if not bottom <= v <= top:
+            raise doc.error(f"{f.path}.{key}" if f.path else key, f"[{i}] = {v:g} is out of range [{bottom:g}, {top:g}]")
+    return values
+
+
 def _pose(f: _Fields, key: str, default: Pose2 | None = None) -> Pose2:
     if not f.has(key) and default is not None:
         f.used.add(key)
         return default
     g = f.mapping(key, optional=False)
-    pose = Pose2(g.number("x", 0.0), g.number("y", 0.0), math.radians(g.number("theta_deg", 0.0)))
+    pose = Pose2(g.number("x", 0.0, min=-MAX_EXTENT, max=MAX_EXTENT), g.number("y", 0.0, min=-MAX_EXTENT, max=MAX_EXTENT),
+                 math.radians(g.number("theta_deg", 0.0, **ANGLE_DEG)))
     g.finish()
     return pose
 
 
 def _texture(doc: _Doc, name: str, path: str) -> np.ndarray:
-    candidate = Path(name)
-    if not candidate.is_absolute() and doc.source not in ("<memory>", "<string>"):
-        local = Path(doc.source).parent / candidate
-        if local.is_file():
-            candidate = local
-    if not candidate.is_file():
+    """The grey texture ``name``: a file beside the scenario (in its folder or below), else a
+    shipped texture. An absolute path or one that leaves the scenario's folder (``..``, or a
+    symbolic link out of it) is refused without looking at it, so the error says nothing about
+    files elsewhere."""
+    rel = Path(name)
+    if not name or rel.is_absolute() or ".." in rel.parts or "\0" in name:
+        raise doc.error(path, f"{name!r}: a texture is a file name beside the scenario (no absolute path, no '..')")
+    candidate: Path | None = None
+    if doc.source not in ("<memory>", "<string>"):
+        folder = Path(doc.source).resolve().parent
+        local = (folder / rel).resolve()
+        if local.is_relative_to(folder):
+            if local.is_file():
+                candidate = local
+        else:
+            raise doc.error(path, f"{name!r} leads out of the scenario's folder")
+    if candidate is None:
         try:
             candidate = texture_path(name)
         except FileNotFoundError as exc:
@@ -247,10 +282,10 @@ def _texture(doc: _Doc, name: str, path: str) -> np.ndarray:
 
     try:
         image = read_gray(candidate)
-    except BadInput:
-        image = None
-    if image is None or image.size == 0 or min(image.shape) < 8:
-        raise doc.error(path, f"{candidate} is not a readable image of at least 8x8 pixels")
+    except BadInput as exc:
+        raise doc.error(path, f"{name!r}: {exc.message}") from None
+    if image.size == 0 or min(image.shape) < 8:
+        raise doc.error(path, f"{name!r} is not a readable image of at least 8x8 pixels")
     return image
 
 
@@ -258,10 +293,10 @@ def _texture(doc: _Doc, name: str, path: str) -> np.ndarray:
 def _world(doc: _Doc, f: _Fields) -> tuple[list[Wall], list[Box]]:
     walls: list[Wall] = []
     boxes: list[Box] = []
-    default_height = f.number("wall_height", 2.5, positive=True)
+    default_height = f.number("wall_height", 2.5, positive=True, max=MAX_HEIGHT)
     for path, item in f.items("walls"):
         w = _Fields(doc, item, path)
-        height = w.number("height", default_height, positive=True)
+        height = w.number("height", default_height, positive=True, max=MAX_HEIGHT)
         glass = w.boolean("glass", False)
         shade = w.number("shade", 0.62, min=0.0, max=1.0)
         if w.has("polyline"):
@@ -290,8 +325,8 @@ def _world(doc: _Doc, f: _Fields) -> tuple[list[Wall], list[Box]]:
             Box(
                 b.vector("center", 2),
                 size,
-                yaw=math.radians(b.number("yaw_deg", 0.0)),
-                height=b.number("height", 0.6, positive=True),
+                yaw=math.radians(b.number("yaw_deg", 0.0, **ANGLE_DEG)),
+                height=b.number("height", 0.6, positive=True, max=MAX_HEIGHT),
                 shade=b.number("shade", 0.38, min=0.0, max=1.0),
             )
         )
@@ -316,9 +351,9 @@ def _posters(doc: _Doc, f: _Fields, key: str) -> list[Poster]:
                 name,
                 texture,
                 center=p.vector("center", 2),
-                facing=math.radians(p.number("facing_deg")),
-                width=p.number("width", positive=True),
-                bottom=p.number("bottom", 0.3, min=0.0),
+                facing=math.radians(p.number("facing_deg", **ANGLE_DEG)),
+                width=p.number("width", positive=True, max=MAX_HEIGHT),
+                bottom=p.number("bottom", 0.3, min=0.0, max=MAX_HEIGHT),
                 role=p.string("role", "decor", choices=POSTER_ROLES),
                 texture_name=texture_name,
             )
@@ -330,15 +365,15 @@ def _posters(doc: _Doc, f: _Fields, key: str) -> list[Poster]:
 def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
     kind = f.string("kind", choices=("differential", "humanoid"))
     start = _pose(f, "start", Pose2.identity())
-    radius = f.number("radius", 0.2 if kind == "humanoid" else 0.25, positive=True)
+    radius = f.number("radius", 0.2 if kind == "humanoid" else 0.25, positive=True, max=5.0)
 
     lf = f.mapping("laser")
     spec = LASER_MODELS[lf.string("model", "urg-04lx", choices=tuple(LASER_MODELS))]
     laser = LaserConfig(
         spec=spec,
         base_T_laser=_pose(lf, "mount", Pose2.identity()),
-        height=lf.number("height", 0.56 if kind == "humanoid" else 0.3, positive=True),
-        range_noise=lf.number("range_noise", 0.01, min=0.0),
+        height=lf.number("height", 0.56 if kind == "humanoid" else 0.3, positive=True, max=MAX_HEIGHT),
+        range_noise=lf.number("range_noise", 0.01, min=0.0, max=1.0),
         dropout_prob=lf.number("dropout_prob", 0.002, min=0.0, max=1.0),
         drop_prob=lf.number("drop_prob", 0.0, min=0.0, max=1.0),
     )
@@ -356,19 +391,19 @@ def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
             m = cam.mount
             cam = cam.with_mount(
                 CameraMount(
-                    x=mf.number("x", m.x),
-                    y=mf.number("y", m.y),
-                    z=mf.number("z", m.z, positive=True),
-                    yaw=math.radians(mf.number("yaw_deg", math.degrees(m.yaw))),
+                    x=mf.number("x", m.x, min=-MAX_MOUNT, max=MAX_MOUNT),
+                    y=mf.number("y", m.y, min=-MAX_MOUNT, max=MAX_MOUNT),
+                    z=mf.number("z", m.z, positive=True, max=MAX_MOUNT),
+                    yaw=math.radians(mf.number("yaw_deg", math.degrees(m.yaw), **ANGLE_DEG)),
                     pitch=0.0,
                 )
             )
             mf.finish()
         camera = CameraConfig(
             camera=cam,
-            rate_hz=cf.number("rate_hz", 5.0, positive=True),
-            noise_sigma=cf.number("noise_sigma", 2.0, min=0.0),
-            blur_sigma=cf.number("blur_sigma", 0.0, min=0.0),
+            rate_hz=cf.number("rate_hz", 5.0, positive=True, max=100.0),
+            noise_sigma=cf.number("noise_sigma", 2.0, min=0.0, max=255.0),
+            blur_sigma=cf.number("blur_sigma", 0.0, min=0.0, max=50.0),
             lighting_sigma=cf.number("lighting_sigma", 0.05, min=0.0, max=1.0),
         )
         cf.finish()
@@ -377,22 +412,24 @@ def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
     if kind == "differential":
         d = DifferentialDriveParams()
         drive = DifferentialDriveParams(
-            max_speed=mo.number("max_speed", d.max_speed, positive=True),
-            max_turn_rate=mo.number("max_turn_rate", d.max_turn_rate, positive=True),
-            max_accel=mo.number("max_accel", d.max_accel, positive=True),
-            max_turn_accel=mo.number("max_turn_accel", d.max_turn_accel, positive=True),
-            odom_noise=tuple(mo.vector("odom_noise", 4, list(d.odom_noise))),  # type: ignore[arg-type]
+            max_speed=mo.number("max_speed", d.max_speed, positive=True, max=10.0),
+            max_turn_rate=mo.number("max_turn_rate", d.max_turn_rate, positive=True, max=20.0),
+            max_accel=mo.number("max_accel", d.max_accel, positive=True, max=100.0),
+            max_turn_accel=mo.number("max_turn_accel", d.max_turn_accel, positive=True, max=200.0),
+            odom_noise=tuple(_within(doc, mo, "odom_noise", 4, list(d.odom_noise), 0.0, 1.0)),  # type: ignore[arg-type]
         )
         walk = HumanoidWalkParams()
     else:
         h = HumanoidWalkParams()
-        sn = mo.vector("step_noise", 3, [h.step_noise[0], h.step_noise[1], math.degrees(h.step_noise[2])])
+        sn = _within(doc, mo, "step_noise", 3, [h.step_noise[0], h.step_noise[1], math.degrees(h.step_noise[2])],
+                     0.0, 1.0, last_max=90.0)
         walk = HumanoidWalkParams(
-            step_period=mo.number("step_period", h.step_period, positive=True),
-            max_step_x=mo.number("max_step_x", h.max_step_x, positive=True),
-            max_step_y=mo.number("max_step_y", h.max_step_y, positive=True),
-            max_step_theta=math.radians(mo.number("max_step_theta_deg", math.degrees(h.max_step_theta), positive=True)),
-            drift_deg_per_m=mo.number("drift_deg_per_m", h.drift_deg_per_m),
+            step_period=mo.number("step_period", h.step_period, min=0.05, max=10.0),
+            max_step_x=mo.number("max_step_x", h.max_step_x, positive=True, max=1.0),
+            max_step_y=mo.number("max_step_y", h.max_step_y, positive=True, max=1.0),
+            max_step_theta=math.radians(mo.number("max_step_theta_deg", math.degrees(h.max_step_theta), positive=True,
+                                                  max=180.0)),
+            drift_deg_per_m=mo.number("drift_deg_per_m", h.drift_deg_per_m, min=-90.0, max=90.0),
             step_noise=(sn[0], sn[1], math.radians(sn[2])),
         )
         drive = DifferentialDriveParams()
@@ -410,11 +447,13 @@ def _script(doc: _Doc, f: _Fields) -> list[ScriptCommand]:
             raise doc.error(path, f"each script line needs exactly one of {', '.join(SCRIPT_COMMANDS)}")
         kind = kinds[0]
         if kind == "velocity":
-            out.append(ScriptCommand("velocity", tuple(s.vector("velocity", 2)), s.number("duration", positive=True)))  # type: ignore[arg-type]
+            out.append(ScriptCommand("velocity", tuple(_within(doc, s, "velocity", 2, ..., -10.0, 10.0, last_max=20.0)),
+                                     s.number("duration", positive=True, max=MAX_DURATION_S)))  # type: ignore[arg-type]
         elif kind == "wait":
-            out.append(ScriptCommand("wait", s.number("wait", positive=True)))
+            out.append(ScriptCommand("wait", s.number("wait", positive=True, max=MAX_DURATION_S)))
         else:
-            out.append(ScriptCommand(kind, s.number(kind)))
+            bound = ANGLE_DEG if kind == "turn_deg" else {"min": -MAX_EXTENT, "max": MAX_EXTENT}
+            out.append(ScriptCommand(kind, s.number(kind, **bound)))
         s.finish()
     return out
 
@@ -448,7 +487,7 @@ def _faults(doc: _Doc, f: _Fields, posters: list[Poster]) -> Faults:
     mf = f.mapping("motion")
     kidnap_at = kidnap_to = None
     if _optional(mf, "kidnap_at_s"):
-        kidnap_at = mf.number("kidnap_at_s", min=0.0)
+        kidnap_at = mf.number("kidnap_at_s", min=0.0, max=MAX_DURATION_S)
         if not _optional(mf, "kidnap_to"):
             raise doc.error(f"{mf.path}.kidnap_to", "missing (kidnap_at_s needs a pose {x, y, theta_deg})")
         kidnap_to = _pose(mf, "kidnap_to")
@@ -465,8 +504,8 @@ def _faults(doc: _Doc, f: _Fields, posters: list[Poster]) -> Faults:
         if not posters:
             raise doc.error(m.path, "the world has no landmark to move")
         name = m.string("name", choices=tuple(p.name for p in posters))
-        facing = math.radians(m.number("facing_deg")) if _optional(m, "facing_deg") else None
-        move = LandmarkMove(name=name, at_s=m.number("at_s", min=0.0), to=tuple(m.vector("to", 2)),  # type: ignore[arg-type]
+        facing = math.radians(m.number("facing_deg", **ANGLE_DEG)) if _optional(m, "facing_deg") else None
+        move = LandmarkMove(name=name, at_s=m.number("at_s", min=0.0, max=MAX_DURATION_S), to=tuple(m.vector("to", 2)),  # type: ignore[arg-type]
                             facing=facing)
         m.finish()
     wf.finish()
@@ -487,8 +526,8 @@ def parse_scenario(text: str, *, source: str = "<string>") -> Scenario:
     name = top.string("name")
     description = top.string("description", "")
     seed = top.integer("seed", 0)
-    if seed < 0:
-        raise doc.error("seed", f"must be >= 0, got {seed}")
+    if not 0 <= seed < 2**63:
+        raise doc.error("seed", f"must be in [0, 2**63), got {seed}")
     _check_extent(doc)
     walls, boxes = _world(doc, top.mapping("world", optional=False))
     posters = _posters(doc, top, "landmarks")
@@ -556,12 +595,26 @@ def _check_extent(doc: _Doc) -> None:
 def _check_free(doc: _Doc, scenario: Scenario, pose: Pose2, path: str) -> None:
     """Reject a robot pose (field ``path``) where the body overlaps an obstacle."""
     from seeknav.sim.collision import distance_to_segments  # local: keeps the parser light
+    from seeknav.sim.raycast import cast_rays
 
-    segs = scenario.world.obstacle_segments()
+    world = scenario.world
+    for i, box in enumerate(world.boxes):
+        if box.contains(pose.translation):
+            raise doc.error(path, f"the robot starts inside box world.boxes[{i}]")
+    segs = world.obstacle_segments()
     if segs.size:
         d = distance_to_segments(pose.translation, segs)
         if d < scenario.robot.radius:
             raise doc.error(path, f"the robot ({scenario.robot.radius:g} m radius) overlaps an obstacle there")
+    walls = np.array([(*w.start, *w.end) for w in world.walls], dtype=np.float64).reshape(-1, 4)
+    if len(walls):
+        n = 72
+        ranges, _ = cast_rays(pose.translation, 0.0, angle_min=0.0, angle_increment=2 * math.pi / n, n_rays=n,
+                              segments=walls)
+        escaping = int(np.isinf(ranges).sum())
+        if escaping > n // 2:
+            raise doc.error(path, f"the robot is outside the walls ({escaping} of {n} directions from it "
+                                  "meet no wall)")
 
 
 def scenario_names() -> list[str]:

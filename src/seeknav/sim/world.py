@@ -85,6 +85,12 @@ class Box:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return local @ np.array([[c, s], [-s, c]]) + np.asarray(self.center)
 
+    def contains(self, point: Sequence[float]) -> bool:
+        """Whether ``(x, y)`` (m) lies strictly inside the box's footprint."""
+        dx, dy = point[0] - self.center[0], point[1] - self.center[1]
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return abs(c * dx + s * dy) < self.size[0] / 2.0 and abs(-s * dx + c * dy) < self.size[1] / 2.0
+
     def walls(self) -> tuple[Wall, ...]:
         """The four sides as walls."""
         k = self.corners()
