@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["describe", "add_seed", "seed_value", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
+__all__ = ["describe", "add_seed", "seed_value", "number_in", "count_in", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
            "ensure_out_file"]
 
 
@@ -27,6 +27,43 @@ def seed_value(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
     return value
+
+
+def number_in(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``);
+    the usage error names the range."""
+
+    def parse(text: str) -> float:
+        from seeknav.errors import BadInput
+        from seeknav.limits import check_number
+
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
+        try:
+            return check_number(value, "value", lo=lo, hi=hi, lo_open=lo_open)
+        except BadInput as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+
+    parse.__name__ = "number"
+    return parse
+
+
+def count_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer in ``[lo, hi]``; the usage error names the range."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} is out of range [{lo}, {hi}]")
+        return value
+
+    parse.__name__ = "int"
+    return parse
 
 
 def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:

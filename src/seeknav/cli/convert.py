@@ -36,7 +36,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, describe, print_json, progress
+from seeknav.cli.common import add_json, add_seed, count_in, describe, print_json, progress
 
 __all__ = ["add_parser", "run", "convert_log", "output_format", "FORMATS"]
 
@@ -58,7 +58,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="storage of a ROS 2 bag output (default: sqlite3)")
     p.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                    help="stop at a malformed input line (raise, the default) or leave it out (skip)")
-    p.add_argument("--max-scans", type=int, default=None, metavar="N", help="convert only the first N scans")
+    p.add_argument("--max-scans", type=count_in(1, 10**9), default=None, metavar="N", help="convert only the first N scans")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT (atomically)")
     add_seed(p, default=0)
     add_json(p)

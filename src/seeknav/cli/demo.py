@@ -29,7 +29,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (
+    add_json, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+)
 from seeknav.cli.runs import InterruptibleRun, exit_status
 
 
@@ -41,11 +43,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_out(p, "demo-out")
     add_seed(p)
     p.add_argument("--method", default="harris-sift", help="feature method of the recognizer (default: harris-sift)")
-    p.add_argument("--turn-deg", type=float, default=40.0, help="turn between two looks, degrees (default 40)")
-    p.add_argument("--safe-distance", type=float, default=0.30, help="stop this far from a landmark, m (default 0.30)")
-    p.add_argument("--min-score", type=int, default=5, help="matches that make a landmark recognized, N (default 5)")
-    p.add_argument("--forward-landmarks", type=int, default=2, help="forward landmarks before going back, T2 (default 2)")
-    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    p.add_argument("--turn-deg", type=number_in(0.0, 360.0, lo_open=True), default=40.0, help="turn between two looks, degrees (default 40)")
+    p.add_argument("--safe-distance", type=number_in(0.0, 10.0, lo_open=True), default=0.30, help="stop this far from a landmark, m (default 0.30)")
+    p.add_argument("--min-score", type=count_in(1, 100_000), default=5, help="matches that make a landmark recognized, N (default 5)")
+    p.add_argument("--forward-landmarks", type=count_in(0, 100), default=2, help="forward landmarks before going back, T2 (default 2)")
+    p.add_argument("--max-time", type=number_in(0.0, 86400.0, lo_open=True), default=400.0, metavar="S", help="simulated seconds at most (default 400)")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     add_json(p)

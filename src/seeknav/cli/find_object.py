@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, number_in, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -41,9 +41,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_json(p)
     p.add_argument("--method", default="surf",
                    help="feature method of the recognizer (default: surf, with its bilateral + contrast prefilter)")
-    p.add_argument("--standoff", type=float, default=0.40, metavar="M",
+    p.add_argument("--standoff", type=number_in(0.0, 10.0, lo_open=True), default=0.40, metavar="M",
                    help="distance from the object's centre to the stand-off pose, m (default 0.40)")
-    p.add_argument("--max-time", type=float, default=600.0, metavar="S",
+    p.add_argument("--max-time", type=number_in(0.0, 86400.0, lo_open=True), default=600.0, metavar="S",
                    help="simulated seconds at most (default 600)")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")

@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-from seeknav.cli.common import add_json, add_seed, describe, print_json, progress
+from seeknav.cli.common import add_json, add_seed, count_in, describe, number_in, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -33,19 +33,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     mode.add_argument("--emulate", action="store_true", help="start an emulated URG-04LX on a pty")
     p.add_argument("--out", type=Path, metavar="BAG", help="the ROS 2 bag folder to write (with --port; replaced)")
     stop = p.add_mutually_exclusive_group()
-    stop.add_argument("--scans", type=int, metavar="N", help="stop after N scans")
-    stop.add_argument("--duration", type=float, metavar="S",
+    stop.add_argument("--scans", type=count_in(1, 10**9), metavar="N", help="stop after N scans")
+    stop.add_argument("--duration", type=number_in(0.0, 86400.0, lo_open=True), metavar="S",
                    help="stop after S seconds (recording: wall time; emulation: how long the emulator runs)")
     p.add_argument("--topic", default="/scan", help="the bag topic (default: /scan)")
     p.add_argument("--encoding", type=int, choices=(2, 3), default=3,
                    help="characters per reading: 3 (MD, the default) or 2 (MS, readings up to 4.095 m)")
-    p.add_argument("--timeout", type=float, default=1.0, metavar="S",
+    p.add_argument("--timeout", type=number_in(0.0, 60.0, lo_open=True), default=1.0, metavar="S",
                    help="seconds without an answer before the device counts as silent (default: 1)")
     p.add_argument("--scenario", default="lab-five-goals", metavar="NAME|PATH",
                    help="with --emulate: the simulated world the scans come from (default: lab-five-goals)")
     p.add_argument("--replay", type=Path, metavar="BAG", help="with --emulate: replay the scans of this ROS 2 bag")
     p.add_argument("--link", type=Path, metavar="PATH", help="with --emulate: also make PATH a link to the pty")
-    p.add_argument("--speed", type=float, default=1.0,
+    p.add_argument("--speed", type=number_in(0.0, 1000.0, lo_open=True), default=1.0,
                    help="with --emulate: emulated seconds per real second (default: 1)")
     add_seed(p)
     add_json(p)

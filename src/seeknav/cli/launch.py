@@ -14,7 +14,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (
+    add_json, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -25,10 +27,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="scenario (default: nao-three-landmarks)")
     add_out(p, "launch-out")
     add_seed(p)
-    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
-    p.add_argument("--domain-id", type=int, default=0, help="ROS domain id of the nodes (default 0)")
-    p.add_argument("--kill-slam-at", type=float, metavar="S", help="kill the SLAM node at this simulated second")
-    p.add_argument("--slam-down", type=float, default=3.0, metavar="S",
+    p.add_argument("--max-time", type=number_in(0.0, 86400.0, lo_open=True), default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    p.add_argument("--domain-id", type=count_in(0, 232), default=0, help="ROS domain id of the nodes (default 0)")
+    p.add_argument("--kill-slam-at", type=number_in(0.0, 86400.0), metavar="S", help="kill the SLAM node at this simulated second")
+    p.add_argument("--slam-down", type=number_in(0.0, 3600.0), default=3.0, metavar="S",
                    help="wall seconds before a new SLAM node starts (default 3)")
     add_json(p)
     p.set_defaults(run=run)

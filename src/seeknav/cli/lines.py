@@ -16,7 +16,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from seeknav.cli.common import add_json, add_out, add_seed, ensure_out_dir, print_json, progress
+from seeknav.cli.common import add_json, add_out, add_seed, count_in, ensure_out_dir, number_in, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -29,13 +29,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--pose", choices=("auto", "logged", "laser", "wheel"), default="auto",
                    help="robot pose of each scan: the log's (logged), laser odometry, wheel odometry; "
                         "auto: logged when the log has poses, else laser")
-    p.add_argument("--delta", type=float, default=0.20, metavar="M",
+    p.add_argument("--delta", type=number_in(0.0, 10.0, lo_open=True), default=0.20, metavar="M",
                    help="break distance between consecutive points, metres (default 0.20)")
-    p.add_argument("--min-points", type=int, default=5, metavar="N", help="smallest segment kept (default 5)")
-    p.add_argument("--split", type=float, default=0.05, metavar="M",
+    p.add_argument("--min-points", type=count_in(2, 100_000), default=5, metavar="N", help="smallest segment kept (default 5)")
+    p.add_argument("--split", type=number_in(0.0, 10.0, lo_open=True), default=0.05, metavar="M",
                    help="split-and-merge threshold, metres (default 0.05)")
-    p.add_argument("--min-length", type=float, default=0.3, metavar="M", help="shortest line kept, metres (default 0.3)")
-    p.add_argument("--every", type=int, default=1, metavar="K", help="use every K-th scan (default 1)")
+    p.add_argument("--min-length", type=number_in(0.0, 1000.0), default=0.3, metavar="M", help="shortest line kept, metres (default 0.3)")
+    p.add_argument("--every", type=count_in(1, 10**6), default=1, metavar="K", help="use every K-th scan (default 1)")
     p.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                    help="stop at a malformed log line (raise) or leave it out (skip)")
     add_json(p)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_file, print_json
+from seeknav.cli.common import add_json, add_seed, ensure_out_file, number_in, print_json
 from seeknav.cli.features import add_method, method_options
 
 
@@ -26,7 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("image1", type=Path)
     p.add_argument("image2", type=Path)
     add_method(p)
-    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
     p.add_argument("--draw", type=Path, default=None, metavar="FILE", help="write a picture of the matches (PNG)")
     add_seed(p, 0)
     add_json(p)

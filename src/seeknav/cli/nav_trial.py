@@ -70,7 +70,9 @@ from typing import Any
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (
+    add_json, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+)
 from seeknav.cli.runs import InterruptibleRun, exit_status, stop_requested
 
 LOCALIZATIONS = ("odometry", "laser-odometry", "slam")
@@ -85,7 +87,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_out(p, "nav-trial-out")
     add_json(p)
     add_seed(p)
-    p.add_argument("--trials", type=int, default=3, help="number of trials (default: 3)")
+    p.add_argument("--trials", type=count_in(1, 1000), default=3, help="number of trials (default: 3)")
     p.add_argument("--localization", choices=LOCALIZATIONS, default="odometry",
                    help="how the robot knows where it is (default: odometry)")
     p.add_argument("--slam-method", choices=SLAM_METHODS, default=None,
@@ -94,11 +96,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--map", type=Path, default=None, metavar="YAML",
                    help="use this map_server map instead of exploring first")
     p.add_argument("--planner", default="astar", help="global planner: astar or dijkstra (default: astar)")
-    p.add_argument("--explore-time", type=float, default=600.0, metavar="S",
+    p.add_argument("--explore-time", type=number_in(0.0, 86400.0, lo_open=True), default=600.0, metavar="S",
                    help="simulated seconds the exploration may take (default: 600)")
-    p.add_argument("--goal-timeout", type=float, default=150.0, metavar="S",
+    p.add_argument("--goal-timeout", type=number_in(0.0, 86400.0, lo_open=True), default=150.0, metavar="S",
                    help="simulated seconds allowed per goal (default: 150)")
-    p.add_argument("--reach-tolerance", type=float, default=0.3, metavar="M",
+    p.add_argument("--reach-tolerance", type=number_in(0.0, 10.0, lo_open=True), default=0.3, metavar="M",
                    help="true distance to the goal that counts as reached (default: 0.3)")
     p.add_argument("--surprise-obstacle", action="store_true",
                    help="drop a box on the path to the second goal during each trial")

@@ -22,7 +22,7 @@ import sys
 import threading
 from pathlib import Path
 
-from seeknav.cli.common import add_seed, describe
+from seeknav.cli.common import add_seed, count_in, describe, number_in
 
 NODES = ("robot", "slam", "recognizer", "planner", "mission")
 
@@ -33,7 +33,7 @@ def add_zenoh_options(p: argparse.ArgumentParser) -> None:
                    help="listen on this endpoint, e.g. tcp/127.0.0.1:7447 (repeatable; default: loopback, any port)")
     g.add_argument("--connect", action="append", metavar="ENDPOINT", default=[],
                    help="connect to this endpoint (another node or a router; repeatable)")
-    g.add_argument("--domain-id", type=int, default=0, help="ROS domain id, 0..232 (default 0)")
+    g.add_argument("--domain-id", type=count_in(0, 232), default=0, help="ROS domain id, 0..232 (default 0)")
     g.add_argument("--namespace", default="", help="ROS namespace of the nodes, e.g. /robot1 (default none)")
     g.add_argument("--multicast-scouting", action="store_true",
                    help="find peers by UDP multicast on the LAN (off by default)")
@@ -56,14 +56,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_seed(p)
     p.add_argument("--out", metavar="DIR", help="robot: where truth.json goes; mission: where its report goes")
     p.add_argument("--method", default="harris-sift", help="recognizer: feature method (default harris-sift)")
-    p.add_argument("--min-score", type=int, default=5, help="recognizer: matches that make a landmark recognized")
-    p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="mission: simulated seconds at most")
+    p.add_argument("--min-score", type=count_in(1, 100_000), default=5, help="recognizer: matches that make a landmark recognized")
+    p.add_argument("--max-time", type=number_in(0.0, 86400.0, lo_open=True), default=400.0, metavar="S", help="mission: simulated seconds at most")
     p.add_argument("--planner", default="astar", help="planner: astar or dijkstra (default astar)")
-    p.add_argument("--robot-radius", type=float, default=0.2, help="planner: robot radius, m (default 0.2)")
+    p.add_argument("--robot-radius", type=number_in(0.0, 5.0, lo_open=True), default=0.2, help="planner: robot radius, m (default 0.2)")
     p.add_argument("--quiet", action="store_true", help="mission: do not echo the spoken lines")
     p.add_argument("--realtime", action="store_true",
                    help="robot: run on the wall clock, driven by geometry_msgs/Twist on /cmd_vel (no mission needed)")
-    p.add_argument("--duration", type=float, metavar="S", help="robot with --realtime: stop after S simulated seconds")
+    p.add_argument("--duration", type=number_in(0.0, 86400.0, lo_open=True), metavar="S", help="robot with --realtime: stop after S simulated seconds")
     add_zenoh_options(p)
     p.set_defaults(run=run)
 

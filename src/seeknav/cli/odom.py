@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from seeknav.cli.common import add_json, add_out, add_seed, ensure_out_dir, print_json, progress
+from seeknav.cli.common import add_json, add_out, add_seed, count_in, ensure_out_dir, print_json, progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_seed(p, default=0)
     p.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                    help="stop at a malformed log line (raise, the default) or leave it out (skip)")
-    p.add_argument("--max-scans", type=int, default=None, metavar="N", help="use only the first N scans")
+    p.add_argument("--max-scans", type=count_in(1, 10**9), default=None, metavar="N", help="use only the first N scans")
     p.add_argument("--no-coarse", action="store_true",
                    help="plain PLICP from the wheel guess, without the coarse correlative search")
     add_json(p)

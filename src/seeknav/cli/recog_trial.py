@@ -67,7 +67,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (
+    add_json, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+)
 from seeknav.cli.features import add_method, method_options
 
 __all__ = ["TrialObject", "TrialScene", "Manifest", "load_manifest", "parse_manifest", "perturb_scene",
@@ -528,11 +530,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("manifest", type=Path, metavar="MANIFEST", help="the trial's manifest (YAML)")
     add_out(p, required=True)
     add_method(p, baseline=True)
-    p.add_argument("--trials", type=int, default=3, help="trials per object and scene (default 3)")
-    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
-    p.add_argument("--min-score", type=int, default=DEFAULT_MIN_SCORE,
+    p.add_argument("--trials", type=count_in(1, 1000), default=3, help="trials per object and scene (default 3)")
+    p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--min-score", type=count_in(1, 100_000), default=DEFAULT_MIN_SCORE,
                    help=f"recognized at this many two-way matches (default {DEFAULT_MIN_SCORE})")
-    p.add_argument("--min-inliers", type=int, default=0,
+    p.add_argument("--min-inliers", type=count_in(0, 100_000), default=0,
                    help="also require this many homography inliers to count as recognized (default 0: off)")
     p.add_argument("--perturb", action="store_true",
                    help="give each trial its own slightly changed photograph of each scene (see above)")

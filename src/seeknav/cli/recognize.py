@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_dir, ensure_out_file
+from seeknav.cli.common import add_json, add_seed, count_in, ensure_out_dir, ensure_out_file, number_in
 from seeknav.cli.features import add_method, method_options
 
 
@@ -34,8 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "before the scenes, or give the scenes first")
     p.add_argument("scenes", type=Path, nargs="*", metavar="SCENE")
     add_method(p, baseline=True)
-    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
-    p.add_argument("--min-score", type=int, default=DEFAULT_MIN_SCORE,
+    p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--min-score", type=count_in(1, 100_000), default=DEFAULT_MIN_SCORE,
                    help=f"recognized at this many two-way matches (default {DEFAULT_MIN_SCORE})")
     p.add_argument("--save-model", type=Path, default=None, metavar="FILE", help="write the trained model (.npz)")
     p.add_argument("--draw", type=Path, default=None, metavar="DIR", help="write match and outline pictures here")

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from seeknav.cli.common import describe, add_json, add_out, add_seed, ensure_out_dir, print_json, progress
+from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, number_in, print_json, progress
 
 TOPICS = {
     "scan": "/scan",
@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "(default: nao-three-landmarks)")
     add_out(p, "sim-out")
     add_seed(p)
-    p.add_argument("--duration", type=float, default=None, metavar="S",
+    p.add_argument("--duration", type=number_in(0.0, 86400.0, lo_open=True), default=None, metavar="S",
                    help="stop after this many simulated seconds (default: when the script ends, at most 600 s)")
     p.add_argument("--no-camera", action="store_true", help="record no camera frames (faster)")
     add_json(p)

@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import add_json, add_out, add_seed, count_in, describe, ensure_out_dir, print_json, progress
 from seeknav.cli.runs import InterruptibleRun, exit_status
 
 __all__ = ["add_parser", "run", "run_slam"]
@@ -61,7 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_seed(p, default=0)
     p.add_argument("--on-error", choices=("raise", "skip"), default="raise",
                    help="stop at a malformed log line (raise, the default) or leave it out (skip)")
-    p.add_argument("--max-scans", type=int, default=None, metavar="N", help="use only the first N scans")
+    p.add_argument("--max-scans", type=count_in(1, 10**9), default=None, metavar="N", help="use only the first N scans")
     p.add_argument("--no-loop-closure", action="store_true", help="graph method: no loop-closure search")
     add_json(p)
     p.set_defaults(run=run)

@@ -283,6 +283,9 @@ class UrgEmulator:
         self.model = model
         self.speed = speed
         self.link = None if link is None else Path(link)
+        if self.link is not None and not self.link.is_symlink() and os.path.lexists(self.link):
+            # only a link (a previous run's) is ever replaced: never a user's file or folder
+            raise BadInput("exists and is not a symbolic link; it is not replaced", source=self.link, field="link")
         self.start_timestamp_ms = int(start_timestamp_ms)
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.on_scan = on_scan
@@ -409,6 +412,8 @@ class UrgEmulator:
         self._master, self._slave = master, slave
         self._pty_path = os.ttyname(slave)
         if self.link is not None:
+            if os.path.lexists(self.link) and not self.link.is_symlink():
+                raise BadInput("exists and is not a symbolic link; it is not replaced", source=self.link, field="link")
             tmp = self.link.with_name(f".{self.link.name}.{os.getpid()}.tmp")
             tmp.unlink(missing_ok=True)
             os.symlink(self._pty_path, tmp)
