@@ -17,6 +17,10 @@ limit                      why
 :data:`MAX_GRID_CELLS`     an occupancy grid (a 400 m square at 5 cm)
 :data:`MAX_BEAMS`          beams of one scan (0.022 degree steps over 360 degrees)
 :data:`MAX_RANGE_M`        a scan's ``range_max`` (2D scanners reach 4-80 m)
+:data:`MAX_SPEED_MPS`      a speed, from a scenario or a ``/cmd_vel`` (robots here: < 2 m/s)
+:data:`MAX_TURN_RATE`      a turn rate, rad/s
+:data:`MAX_WALK_STEP_M`    a walk step, each axis (a NAO's is 0.08 m)
+:data:`MAX_STEP_DT_S`      the simulated time of one lock-step request
 =========================  ==============================================================
 
 Examples
@@ -48,6 +52,10 @@ __all__ = [
     "MAX_BEAMS",
     "MAX_RANGE_M",
     "MAX_COORDINATE_M",
+    "MAX_SPEED_MPS",
+    "MAX_TURN_RATE",
+    "MAX_WALK_STEP_M",
+    "MAX_STEP_DT_S",
     "check_number",
     "check_count",
     "check_scan_shape",
@@ -75,6 +83,14 @@ MAX_RANGE_M = 100.0
 """Largest ``range_max`` of a laser scan, metres."""
 MAX_COORDINATE_M = 1e6
 """Largest absolute coordinate of a pose or a point, metres (float64 keeps 0.1 nm there)."""
+MAX_SPEED_MPS = 10.0
+"""Fastest commanded or configured linear speed, m/s."""
+MAX_TURN_RATE = 20.0
+"""Fastest commanded or configured turn rate, rad/s."""
+MAX_WALK_STEP_M = 1.0
+"""Longest walk step (each axis), metres."""
+MAX_STEP_DT_S = 10.0
+"""Longest simulated time one lock-step request may ask for, seconds."""
 
 
 def _where(source: str | Path | None, line: int | None) -> dict:

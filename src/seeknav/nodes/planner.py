@@ -16,6 +16,7 @@ from seeknav.io.ros_msgs import grid_from_msg, path_msg, pose_from_msg, time_fro
 from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS
 from seeknav.nodes.transport import Node
+from seeknav.nodes.validate import WireGuard
 
 __all__ = ["serve_planner"]
 
@@ -32,6 +33,7 @@ def serve_planner(node: Node, *, planner: str = "astar", robot_radius: float = 0
     maps = node.subscription(P.MAP, "nav_msgs/msg/OccupancyGrid", LATCHED_QOS)
     goals = node.subscription(P.GOAL, "geometry_msgs/msg/PoseStamped", LATCHED_QOS)
     poses = node.subscription(P.SLAM_POSE, "geometry_msgs/msg/PoseStamped")
+    guard = WireGuard(log)
     costmap = None
     goal = None
     start = None
@@ -39,14 +41,14 @@ def serve_planner(node: Node, *, planner: str = "astar", robot_radius: float = 0
     log(f"planner: {planner}, waiting for {P.MAP} and {P.GOAL}")
     while not stop():
         changed = False
-        for item in maps.take_all():
+        for item in guard.take(maps, P.MAP, "nav_msgs/msg/OccupancyGrid"):
             costmap = Costmap(grid_from_msg(item.msg).grid, params=params)
             counts["maps"] += 1
             changed = True
-        for item in goals.take_all():
+        for item in guard.take(goals, P.GOAL, "geometry_msgs/msg/PoseStamped"):
             goal = item.msg
             changed = True
-        for item in poses.take_all():
+        for item in guard.take(poses, P.SLAM_POSE, "geometry_msgs/msg/PoseStamped"):
             start = pose_from_msg(item.msg.pose)
         if changed and costmap is not None and goal is not None:
             target = pose_from_msg(goal.pose)

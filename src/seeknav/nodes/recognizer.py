@@ -21,6 +21,7 @@ from seeknav.io.ros_msgs import detections_msg, header_msg, image_from_msg, stam
 from seeknav.nodes import protocol as P
 from seeknav.nodes.robot import LOCKSTEP_QOS
 from seeknav.nodes.transport import Node, NodeUnavailable
+from seeknav.nodes.validate import WireGuard
 from seeknav.robot import CameraFrame
 from seeknav.vision.matching import Matches
 from seeknav.vision.recognition import Detection
@@ -70,14 +71,19 @@ def serve_recognizer(node: Node, service: RecognizerService, *, log=print, stop=
     T = typestore().types
     det_pub = node.publisher(P.DETECTIONS, "vision_msgs/msg/Detection2DArray")
 
+    guard = WireGuard(log)
+
     def on_image(item: Any) -> None:
         msg = item.msg
+        if not guard.accept(P.IMAGE, "sensor_msgs/msg/Image", msg):
+            return
         ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         service.add_frame(ns, image_from_msg(msg))
 
     node.subscription(P.IMAGE, "sensor_msgs/msg/Image", LOCKSTEP_QOS, callback=on_image)
 
     def handle(req: Any) -> Any:
+        guard.require(P.RECOGNIZE_SERVICE, "seeknav_msgs/msg/RecognizeRequest", req)
         ns = int(req.header.stamp.sec) * 1_000_000_000 + int(req.header.stamp.nanosec)
         image = service.frame(ns, frame_timeout)
         results = []

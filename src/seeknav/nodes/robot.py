@@ -32,6 +32,7 @@ from seeknav.io.ros_msgs import (
 from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS, QosProfile
 from seeknav.nodes.transport import Node, NodeUnavailable
+from seeknav.nodes.validate import WireGuard
 from seeknav.robot import CameraFrame, Odometry, RobotKind
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
@@ -96,6 +97,7 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
     node.publisher(P.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS).publish(
         tf_msg(0.0, "base_link", "laser", robot.base_T_laser))
     steps = node.subscription(P.ROBOT_STEP, "seeknav_msgs/msg/StepRequest", LOCKSTEP_QOS, drop_stale=False)
+    guard = WireGuard(log)
     truth = [_pose_list(sim.time, sim.truth.pose())]
     tick = 0
 
@@ -116,7 +118,8 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
             odom_stamp=float(odom.stamp), odom_pose=P.pose2d_msg(odom.odom_T_base), v=float(odom.v), w=float(odom.w)))
 
     if realtime:
-        tick = _run_realtime(node, robot, sim, publish_tick, truth, dt=dt, duration=duration, stop=stop, log=log)
+        tick = _run_realtime(node, robot, sim, publish_tick, truth, dt=dt, duration=duration, stop=stop, log=log,
+                             guard=guard)
         return _finish(sim, tick, truth, out, log)
     log(f"robot: {scenario.name}, seed {seed}, waiting for a mission on {node.resolve(P.ROBOT_STATUS)}")
     if not node.context.wait_for("MS", node.resolve(P.ROBOT_STATUS), start_timeout):
@@ -129,6 +132,8 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         if item is None:
             raise NodeUnavailable(f"robot: no step request for {idle_timeout:g} s (is the mission running?)")
         req = item.msg
+        if not guard.accept(P.ROBOT_STEP, "seeknav_msgs/msg/StepRequest", req):
+            continue
         if int(req.tick) != tick:  # a stale or repeated request: the tick it answers has passed
             continue
         for c in req.commands:
@@ -148,14 +153,14 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
 
 
 def _run_realtime(node: Node, robot: Any, sim: Any, publish_tick: Any, truth: list, *, dt: float,
-                  duration: float | None, stop: Any, log: Any) -> int:
+                  duration: float | None, stop: Any, log: Any, guard: WireGuard) -> int:
     """Drive by ``/cmd_vel`` on the wall clock; returns the ticks done."""
     cmd = node.subscription(P.CMD_VEL, "geometry_msgs/msg/Twist", drop_stale=False)
     tick, last_cmd, started = 0, -math.inf, time.monotonic()
     publish_tick(tick)
     log(f"robot: running in real time, driven by {node.resolve(P.CMD_VEL)}")
     while not stop() and (duration is None or sim.time < duration):
-        items = cmd.take_all()
+        items = [i for i in cmd.take_all() if guard.accept(P.CMD_VEL, "geometry_msgs/msg/Twist", i.msg)]
         if items:
             twist = items[-1].msg
             robot.command_velocity(float(twist.linear.x), float(twist.angular.z))
@@ -212,6 +217,7 @@ class RemoteRobot:
         self._frame: CameraFrame | None = None
         self._odom = Odometry(0.0, Pose2())
         self.idle_ticks = 0
+        self._guard = WireGuard()
 
     # -------------------------------------------------------------------- lock-step
     def wait_ready(self, timeout: float = 30.0) -> None:
@@ -224,6 +230,8 @@ class RemoteRobot:
             item = self._status.wait(timeout=max(0.0, end - time.monotonic()))
             if item is None:
                 raise NodeUnavailable(f"robot: no tick after {self._tick} within {timeout:g} s")
+            if not self._guard.accept(P.ROBOT_STATUS, "seeknav_msgs/msg/RobotStatus", item.msg):
+                continue
             if int(item.msg.tick) > self._tick:
                 break
         status = item.msg
@@ -232,6 +240,10 @@ class RemoteRobot:
         self._moving = bool(status.moving)
         scan = self._latest(self._scans, end) if status.has_scan else None
         frame = self._latest(self._images, end) if status.has_image else None
+        if scan is not None and not self._guard.accept(P.SCAN, "sensor_msgs/msg/LaserScan", scan.msg):
+            scan = None
+        if frame is not None and not self._guard.accept(P.IMAGE, "sensor_msgs/msg/Image", frame.msg):
+            frame = None
         self._odoms.take_all()  # /odom is for ROS tools; the status has the same odometry unrounded
         self._scan = None if scan is None else self._scan_from(scan.msg)
         self._frame = None if frame is None else self._frame_from(frame.msg)

@@ -23,6 +23,7 @@ from seeknav.io.ros_msgs import header_msg, pose_stamped_msg, stamp_to_ns, types
 from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS
 from seeknav.nodes.transport import Node, NodeUnavailable
+from seeknav.nodes.validate import WireGuard
 from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, UpdateResult, WalkMotionModel
 from seeknav.slam.observation import RangeBearing
 
@@ -87,7 +88,10 @@ def serve_slam(node: Node, *, log=print, stop: Callable[[], bool] = lambda: Fals
     state_pub = node.publisher(P.SLAM_STATE, "seeknav_msgs/msg/EkfState", LATCHED_QOS)
     pose_pub = node.publisher(P.SLAM_POSE, "geometry_msgs/msg/PoseStamped")
 
+    guard = WireGuard(log)
+
     def handle(req: Any) -> Any:
+        guard.require(P.SLAM_SERVICE, "seeknav_msgs/msg/EkfRequest", req)
         reply = service.handle(req)
         if service.ekf is not None and not reply.error:
             state_pub.publish(reply)

@@ -38,6 +38,7 @@ from typing import Any, Callable, Iterator
 from seeknav.errors import BadInput, SeeknavError
 from seeknav.nodes import keys
 from seeknav.nodes.keys import DEFAULT_QOS, QosProfile
+from seeknav.nodes.validate import max_bytes
 
 __all__ = [
     "ZenohSettings",
@@ -316,6 +317,9 @@ class Node:
 
         def on_query(query: Any) -> None:
             payload = query.payload
+            if payload is not None and len(payload) > max_bytes(fqn):  # refused before decoding
+                query.reply_err(f"{fqn}: a request of {len(payload)} bytes, more than {max_bytes(fqn)}")
+                return
             try:
                 request = store.deserialize_cdr(bytes(payload.to_bytes()) if payload is not None else b"",
                                                 request_type)
@@ -397,6 +401,7 @@ class Subscription:
         self.received = 0
         self.stale = 0
         self.undecodable = 0
+        self.oversized = 0
         session = node.context.session
         self.key = keys.topic_key(node.context.settings.domain_id, topic, msgtype)
         if qos.transient_local:
@@ -411,6 +416,10 @@ class Subscription:
 
     def _on_sample(self, sample: Any) -> None:
         now = time.time_ns()
+        if len(sample.payload) > max_bytes(self.topic):  # refused before it is copied or decoded
+            with self._cond:
+                self.oversized += 1
+            return
         raw = bytes(sample.payload.to_bytes())
         try:
             msg = self._store.deserialize_cdr(raw, self.msgtype)

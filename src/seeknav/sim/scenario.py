@@ -45,6 +45,7 @@ from seeknav.geometry import Pose2
 # YAML with lines (file:line: field errors), shared with the recognition-trial manifests
 from seeknav.io.text import read_text
 from seeknav.io.yaml_lines import Fields as _Fields, YamlDoc as _Doc, describe_value as _kind, read_vector as _vector
+from seeknav.limits import MAX_SPEED_MPS, MAX_TURN_RATE, MAX_WALK_STEP_M
 from seeknav.sensors.camera import CameraMount, PinholeCamera, nao_head_camera, wheeled_robot_camera
 from seeknav.sensors.laser import HOKUYO_URG04LX, SICK_LMS200_1DEG_181, LaserSpec
 from seeknav.sim.motion import DifferentialDriveParams, HumanoidWalkParams
@@ -412,8 +413,8 @@ def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
     if kind == "differential":
         d = DifferentialDriveParams()
         drive = DifferentialDriveParams(
-            max_speed=mo.number("max_speed", d.max_speed, positive=True, max=10.0),
-            max_turn_rate=mo.number("max_turn_rate", d.max_turn_rate, positive=True, max=20.0),
+            max_speed=mo.number("max_speed", d.max_speed, positive=True, max=MAX_SPEED_MPS),
+            max_turn_rate=mo.number("max_turn_rate", d.max_turn_rate, positive=True, max=MAX_TURN_RATE),
             max_accel=mo.number("max_accel", d.max_accel, positive=True, max=100.0),
             max_turn_accel=mo.number("max_turn_accel", d.max_turn_accel, positive=True, max=200.0),
             odom_noise=tuple(_within(doc, mo, "odom_noise", 4, list(d.odom_noise), 0.0, 1.0)),  # type: ignore[arg-type]
@@ -425,8 +426,8 @@ def _robot(doc: _Doc, f: _Fields) -> RobotConfig:
                      0.0, 1.0, last_max=90.0)
         walk = HumanoidWalkParams(
             step_period=mo.number("step_period", h.step_period, min=0.05, max=10.0),
-            max_step_x=mo.number("max_step_x", h.max_step_x, positive=True, max=1.0),
-            max_step_y=mo.number("max_step_y", h.max_step_y, positive=True, max=1.0),
+            max_step_x=mo.number("max_step_x", h.max_step_x, positive=True, max=MAX_WALK_STEP_M),
+            max_step_y=mo.number("max_step_y", h.max_step_y, positive=True, max=MAX_WALK_STEP_M),
             max_step_theta=math.radians(mo.number("max_step_theta_deg", math.degrees(h.max_step_theta), positive=True,
                                                   max=180.0)),
             drift_deg_per_m=mo.number("drift_deg_per_m", h.drift_deg_per_m, min=-90.0, max=90.0),
@@ -447,7 +448,8 @@ def _script(doc: _Doc, f: _Fields) -> list[ScriptCommand]:
             raise doc.error(path, f"each script line needs exactly one of {', '.join(SCRIPT_COMMANDS)}")
         kind = kinds[0]
         if kind == "velocity":
-            out.append(ScriptCommand("velocity", tuple(_within(doc, s, "velocity", 2, ..., -10.0, 10.0, last_max=20.0)),
+            out.append(ScriptCommand("velocity", tuple(_within(doc, s, "velocity", 2, ..., -MAX_SPEED_MPS, MAX_SPEED_MPS,
+                                                       last_max=MAX_TURN_RATE)),
                                      s.number("duration", positive=True, max=MAX_DURATION_S)))  # type: ignore[arg-type]
         elif kind == "wait":
             out.append(ScriptCommand("wait", s.number("wait", positive=True, max=MAX_DURATION_S)))
