@@ -31,6 +31,18 @@ def _numbers(parts: list[str], count: int, path: Path, line: int, tag: str) -> l
     return values
 
 
+MAX_VERTEX_ID = 2**53
+"""Largest vertex id read (ids are exact in a float up to here, and GTSAM keys are unsigned)."""
+
+
+def _vertex_id(value: float, path: Path, line: int, field: str) -> int:
+    """A vertex id: a whole number in ``[0, MAX_VERTEX_ID]``."""
+    if not value.is_integer() or not 0 <= value <= MAX_VERTEX_ID:
+        raise BadInput(f"a vertex id is a whole number in [0, 2**53], got {value:g}", source=path, line=line,
+                       field=field)
+    return int(value)
+
+
 def read_g2o(path: str | Path, *, initialize: bool = True) -> PoseGraph:
     """Read a 2-D g2o file. Nodes without a ``VERTEX_SE2`` line get a guess composed from the
     consecutive edges when ``initialize`` is true (the CSAIL graph has no vertices).
@@ -38,10 +50,12 @@ def read_g2o(path: str | Path, *, initialize: bool = True) -> PoseGraph:
     Raises
     ------
     BadInput
-        Naming file and line for a malformed line, an unknown tag, or an edge to itself.
+        Naming file and line for a malformed line, an unknown tag, a negative or fractional
+        vertex id, a vertex defined twice, or an edge to itself.
     """
     path = Path(path)
     graph = PoseGraph()
+    vertex_lines: dict[int, int] = {}
     text = read_text(path)
     for number, raw in enumerate(text.splitlines(), start=1):
         parts = raw.split()
@@ -50,13 +64,16 @@ def read_g2o(path: str | Path, *, initialize: bool = True) -> PoseGraph:
         tag = parts[0]
         if tag == "VERTEX_SE2":
             v = _numbers(parts[1:], 4, path, number, tag)
-            if not v[0].is_integer():
-                raise BadInput("vertex id must be an integer", source=path, line=number, field=tag)
-            graph.add_node(int(v[0]), Pose2(v[1], v[2], v[3]))
+            vid = _vertex_id(v[0], path, number, f"{tag}.id")
+            if vid in vertex_lines:
+                raise BadInput(f"vertex {vid} is defined twice (first on line {vertex_lines[vid]})", source=path,
+                               line=number, field=f"{tag}.id")
+            vertex_lines[vid] = number
+            graph.add_node(vid, Pose2(v[1], v[2], v[3]))
         elif tag == "EDGE_SE2":
             v = _numbers(parts[1:], 11, path, number, tag)
-            i, j = v[0], v[1]
-            if not (i.is_integer() and j.is_integer()) or i == j:
+            i, j = _vertex_id(v[0], path, number, f"{tag}.i"), _vertex_id(v[1], path, number, f"{tag}.j")
+            if i == j:
                 raise BadInput("edge ids must be two different integers", source=path, line=number, field=tag)
             a11, a12, a13, a22, a23, a33 = v[5:]
             info = np.array([[a11, a12, a13], [a12, a22, a23], [a13, a23, a33]])
