@@ -8,6 +8,7 @@ import pytest
 from seeknav.cli.main import COMMANDS, main
 from seeknav.io.ros2bag import Ros2BagReader
 from seeknav.io.tum import read_tum
+from seeknav.io.outdir import LOCK_NAME, MANIFEST_NAME
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
@@ -40,7 +41,7 @@ def test_sim_records_a_bag_pictures_and_trajectories(tmp_path, capsys):
     first = (out / "truth.tum").read_text()
     assert main(["sim", "--scenario", "nao-three-landmarks", "--out", str(out), "--duration", "3"]) == 0
     assert (out / "truth.tum").read_text() == first
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary files left
+    assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name not in (LOCK_NAME, MANIFEST_NAME)]
 
 
 def test_bad_scenario_is_one_line_and_exit_code_2(tmp_path):

@@ -10,6 +10,7 @@ pytest.importorskip("mcap")
 pytest.importorskip("foxglove")
 
 from seeknav.io.foxglove import mcap_topics  # noqa: E402
+from seeknav.io.outdir import LOCK_NAME, MANIFEST_NAME  # noqa: E402
 
 
 def test_sim_writes_an_mcap_with_foxglove_schemas(tmp_path, capsys):
@@ -23,4 +24,4 @@ def test_sim_writes_an_mcap_with_foxglove_schemas(tmp_path, capsys):
     assert topics["/camera/image_raw"].count == report["frames"]
     assert topics["/tf"].schema == "foxglove.FrameTransform" and topics["/tf"].count == 2 + report["scans"]
     assert topics["/ground_truth/trajectory"].schema == "foxglove.PosesInFrame"
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert not [p for p in out.iterdir() if p.name.startswith(".") and p.name not in (LOCK_NAME, MANIFEST_NAME)]

@@ -25,6 +25,7 @@ import pytest
 from seeknav.cli.runs import EXIT_INTERRUPTED, InterruptibleRun, exit_status, stop_requested
 from seeknav.io.foxglove import foxglove_available, mcap_topics
 from seeknav.io.map_server import read_map
+from seeknav.io.outdir import LOCK_NAME, MANIFEST_NAME
 from seeknav.io.ros2bag import read_ros2_bag
 from seeknav.io.tum import read_tum
 
@@ -107,7 +108,7 @@ def _interrupt_when(proc: subprocess.Popen, ready, *, then: float, timeout: floa
 
 
 def _no_temporaries(out: Path) -> None:
-    left = [p.name for p in out.rglob(".*")]
+    left = [p.name for p in out.rglob(".*") if p.name not in (LOCK_NAME, MANIFEST_NAME)]  # the run's own bookkeeping
     assert not left, f"temporary files left in {out}: {left}"
 
 

@@ -88,7 +88,9 @@ def add_json(parser: argparse.ArgumentParser) -> None:
 
 
 def ensure_out_dir(path: Path, option: str = "--out") -> Path:
-    """Create the output folder (and parents); a file in the way is a usage error naming ``option``."""
+    """Create the output folder (and parents) and claim it for this run (a lock, see
+    :func:`seeknav.io.outdir.claim`); a file in the way, or another run writing there, is a
+    usage error naming ``option``."""
     from seeknav.errors import BadInput
 
     if path.exists() and not path.is_dir():
@@ -98,6 +100,9 @@ def ensure_out_dir(path: Path, option: str = "--out") -> Path:
     except OSError as exc:
         raise BadInput(f"cannot create the folder: {exc.strerror or exc.__class__.__name__}", source=path,
                        field=option) from None
+    from seeknav.io.outdir import claim
+
+    claim(path, option=option)  # the run owns it: a lock, stale temporaries gone (seeknav.io.outdir)
     return path
 
 
@@ -116,6 +121,9 @@ def ensure_out_file(path: Path, option: str) -> Path:
     except OSError as exc:
         raise BadInput(f"cannot create its folder: {exc.strerror or exc.__class__.__name__}", source=path,
                        field=option) from None
+    from seeknav.io.outdir import clean_stale_temps
+
+    clean_stale_temps(parent)
     return path
 
 

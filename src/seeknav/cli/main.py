@@ -7,6 +7,8 @@ Every subcommand has ``--help``. Errors are one line on stderr: exit code 2 for 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from typing import NoReturn, Sequence
 
@@ -71,6 +73,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    from seeknav.cli.runs import Terminated, terminate_on_sigterm
+    from seeknav.io.outdir import release_all
+
+    previous = terminate_on_sigterm()
     try:
         return int(args.run(args) or 0)
     except BadInput as exc:
@@ -79,9 +85,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SeeknavError as exc:
         print(f"seeknav {args.command}: error: {exc}", file=sys.stderr)
         return 1
+    except Terminated:
+        print(f"seeknav {args.command}: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print(f"seeknav {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (| head): stop quietly, as a Unix tool does
+        _silence_stdout()
+        return 128 + signal.SIGPIPE
+    except OSError as exc:  # a full disk, a read-only or vanished folder: one line, nothing half-written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"seeknav {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    finally:
+        release_all()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _silence_stdout() -> None:
+    """Point standard output at /dev/null so that the interpreter's final flush cannot fail."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

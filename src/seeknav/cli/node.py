@@ -74,8 +74,10 @@ def _log(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from seeknav.errors import BadInput
+    from seeknav.nodes.launch import follow_parent
     from seeknav.nodes.transport import Context
 
+    follow_parent()  # started by `seeknav launch`: end with it, however it ends
     settings = settings_from(args)
     if args.duration is not None and not args.duration > 0:
         raise BadInput(f"must be a positive number of seconds, got {args.duration}", field="--duration")

@@ -38,12 +38,30 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "exit_status", "stop_requested"]
+__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "Terminated", "exit_status", "stop_requested",
+           "terminate_on_sigterm"]
 
 EXIT_INTERRUPTED = 130
 """Exit status of a command stopped by SIGINT (128 + 2)."""
 
 _active: list["InterruptibleRun"] = []
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's ``KeyboardInterrupt`` would be: the same clean-up runs
+    (temporaries removed, nothing half-written), and the command exits with 143."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+def terminate_on_sigterm() -> Any:
+    """Make SIGTERM raise :class:`Terminated` (in the main thread; returns the previous
+    handler, or ``None`` where no handler can be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def stop_requested() -> bool:
@@ -63,7 +81,8 @@ class InterruptibleRun:
     command
         The subcommand's name, recorded in the "running" report.
     signals
-        The signals that ask the run to stop (default SIGINT; SIGTERM may be added).
+        The signals that ask the run to stop (default SIGINT and SIGTERM: a service manager's
+        stop is handled as Ctrl-C is).
 
     Attributes
     ----------
@@ -74,13 +93,14 @@ class InterruptibleRun:
     """
 
     def __init__(self, report_path: str | Path | None, *, command: str = "",
-                 signals: tuple[int, ...] = (signal.SIGINT,)) -> None:
+                 signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
         self.report_path = None if report_path is None else Path(report_path)
         self.command = command
         self.signals = signals
         self.stop_requested = False
         self.requested_after_s: float | None = None
         self.status: str | None = None
+        self.signal: int = signal.SIGINT
         self._started = 0.0
         self._previous: dict[int, Any] = {}
 
@@ -113,8 +133,9 @@ class InterruptibleRun:
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self.stop_requested:  # the second Ctrl-C: stop now
-            raise KeyboardInterrupt
+            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
         self.stop_requested = True
+        self.signal = signum
         self.requested_after_s = round(time.perf_counter() - self._started, 3)
 
     def request_stop(self) -> None:
@@ -134,7 +155,7 @@ class InterruptibleRun:
         if self.stop_requested:
             self.status = "interrupted"
             report["status"] = "interrupted"
-            report["interrupted"] = {"after_s": self.requested_after_s, "signal": "SIGINT",
+            report["interrupted"] = {"after_s": self.requested_after_s, "signal": signal.Signals(self.signal).name,
                                      "done": dict(done or {})}
         else:
             self.status = "completed"
@@ -144,6 +165,10 @@ class InterruptibleRun:
 
 
 def exit_status(report: dict[str, Any], code: int) -> int:
-    """The command's exit status: :data:`EXIT_INTERRUPTED` when ``report`` says the run was
-    interrupted (see :meth:`InterruptibleRun.finish`), else ``code``."""
-    return EXIT_INTERRUPTED if report.get("status") == "interrupted" else code
+    """The command's exit status: 128 + the signal when ``report`` says the run was interrupted
+    (:data:`EXIT_INTERRUPTED` for SIGINT, 143 for SIGTERM; see :meth:`InterruptibleRun.finish`),
+    else ``code``."""
+    if report.get("status") != "interrupted":
+        return code
+    name = (report.get("interrupted") or {}).get("signal", "SIGINT")
+    return 128 + int(getattr(signal, str(name), signal.SIGINT))

@@ -23,11 +23,16 @@ os.umask(_UMASK)
 def atomic_path(path: str | Path, *, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path in the target's folder; on success rename it to ``path``.
 
-    On an exception the temporary file is removed and ``path`` is left as it was.
+    On an exception the temporary file is removed and ``path`` is left as it was. The
+    temporary's name carries this process's id, so that a later run can remove it if this
+    process is killed outright (:func:`seeknav.io.outdir.clean_stale_temps`).
     """
+    from seeknav.io.outdir import record, temp_mark
+
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix or target.suffix or ".tmp", dir=target.parent)
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}{temp_mark()}", suffix=suffix or target.suffix or ".tmp",
+                                dir=target.parent)
     os.close(fd)
     tmp = Path(name)
     os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it owner-only; the file gets the usual mode
@@ -37,6 +42,7 @@ def atomic_path(path: str | Path, *, suffix: str | None = None) -> Iterator[Path
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    record(target)
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:

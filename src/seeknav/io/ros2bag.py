@@ -80,6 +80,7 @@ from seeknav.geometry import Pose2
 from seeknav.robot import CameraFrame, Odometry
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
+from seeknav.io.outdir import record, temp_mark
 from seeknav.io.text import check_regular
 from seeknav.io.ros_msgs import (  # noqa: F401 - the value types and type names are this module's API too
     CAMERA_INFO,
@@ -317,7 +318,7 @@ class Ros2BagWriter:
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._tmpdir = Path(
-            tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+            tempfile.mkdtemp(prefix=f".{self.path.name}{temp_mark()}", suffix=".tmp", dir=self.path.parent)
         )
         plugin = StoragePlugin.SQLITE3 if self.storage == "sqlite3" else StoragePlugin.MCAP
         writer = Writer(self._tmpdir / self.path.name, version=self.version, storage_plugin=plugin)
@@ -347,6 +348,7 @@ class Ros2BagWriter:
             self.abort()
             raise
         self._remove_tmpdir()
+        record(self.path)
         self._done = True
 
     def abort(self) -> None:

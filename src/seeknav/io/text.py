@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import IO, BinaryIO
 
 from seeknav.errors import BadInput
+from seeknav.io.outdir import note_read
 from seeknav.limits import MAX_EXPANSION, MAX_LINE_CHARS, MAX_TEXT_BYTES, MIN_EXPANDED_BYTES
 
 __all__ = [
@@ -108,6 +109,7 @@ def open_binary(path: str | os.PathLike[str], *, error: type[BadInput] = BadInpu
                 why = _not_regular(os.fstat(fd))
                 if why is None:
                     os.set_blocking(fd, True)
+                    note_read(p)
                     return os.fdopen(fd, "rb")
             except BaseException:
                 os.close(fd)

@@ -21,7 +21,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["launch_demo", "free_port"]
+from seeknav.errors import SeeknavError
+
+__all__ = ["launch_demo", "free_port", "follow_parent", "PARENT_ENV"]
 
 
 def free_port() -> int:
@@ -65,7 +67,7 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
     run_seed = scen.seed if seed is None else int(seed)
     hub = f"tcp/127.0.0.1:{free_port()}"
     common = ["--domain-id", str(domain_id), "--scenario", str(scenario), "--seed", str(run_seed)]
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env = dict(os.environ, PYTHONUNBUFFERED="1", **{PARENT_ENV: str(os.getpid())})
     procs: dict[str, subprocess.Popen] = {}
     files: list[Any] = []
     events: list[dict[str, Any]] = []
@@ -99,6 +101,13 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
                 c = item.msg.clock
                 sim_now = max(sim_now, c.sec + c.nanosec * 1e-9)
             on_clock(sim_now)
+            for name, proc in procs.items():  # a node that died while the mission runs ends the launch
+                if name != "mission" and proc.returncode is None and proc.poll() not in (None, 0):
+                    if not (name == "slam" and kill_slam_at is not None and not killed):
+                        events.append({"event": f"{name} died", "exit_code": proc.returncode,
+                                       "sim_s": round(sim_now, 3)})
+                        raise SeeknavError(f"the {name} node died (exit code {proc.returncode}) at "
+                                           f"{sim_now:.1f} s simulated; see {logs / (name + '.log')}")
             if kill_slam_at is not None and not killed and sim_now >= kill_slam_at:
                 procs["slam"].kill()
                 procs["slam"].wait()
@@ -137,6 +146,27 @@ def launch_demo(out: Path, *, scenario: str = "nao-three-landmarks", seed: int |
                   outputs={"mission": "mission.json", "truth": "truth.json", "trace": "trace.json", "logs": "logs/"})
     write_json_atomic(out / "report.json", report)
     return report
+
+
+PARENT_ENV = "SEEKNAV_LAUNCH_PID"
+"""The environment variable through which a launch tells its nodes its process id."""
+
+
+def follow_parent() -> None:
+    """In a node started by a launch (:data:`PARENT_ENV` set): ask the kernel for SIGTERM when
+    the launching process dies, even by SIGKILL (Linux ``PR_SET_PDEATHSIG``), so that no node
+    outlives its launch; a launch already gone means SIGTERM at once."""
+    parent = os.environ.get(PARENT_ENV)
+    if not parent:
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if str(os.getppid()) != parent:  # the launch died before the request was made
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def _read(path: Path) -> dict[str, Any]:
