@@ -91,21 +91,28 @@ def record(port: str, out: Path, *, scans: int | None = None, duration: float | 
            show_progress: bool | None = None) -> dict[str, Any]:
     """Stream scans from the sensor at ``port`` into the ROS 2 bag ``out``; returns a summary.
 
-    Stops after ``scans`` scans, ``duration`` seconds or Ctrl-C (whichever comes first; with
-    neither, at Ctrl-C). The bag holds every scan yielded before the stop.
+    Stops after ``scans`` scans, ``duration`` seconds of wall time (kept whatever the sensor
+    sends: acknowledgements only, bad frames only) or Ctrl-C (whichever comes first; with
+    neither, at Ctrl-C). The bag holds every scan yielded before the stop, also when the
+    sensor fails: then the bag is closed and :class:`~seeknav.drivers.errors.DriverError` says
+    how many scans it holds.
     """
     from seeknav.io.ros2bag import Ros2BagWriter
+
+    from seeknav.drivers.errors import DriverError
 
     count = 0
     first = last = None
     interrupted = False
+    failure: DriverError | None = None
     started = time.monotonic()
+    until = None if duration is None else started + duration  # wall time, whatever the sensor sends
     total = float(scans) if scans is not None else (duration or 0.0)
     with open_sensor(port, timeout=timeout) as laser, Ros2BagWriter(out, overwrite=True) as bag, \
             progress(total, f"laser {port}", enabled=show_progress if total else False) as update:
         info = laser.info
         try:
-            for scan in laser.stream(count=scans, encoding=encoding):
+            for scan in laser.stream(count=scans, encoding=encoding, until=until):
                 bag.write_scan(topic, scan, scan_time=info.scan_period if info else 0.0)
                 count += 1
                 first = scan.stamp if first is None else first
@@ -116,7 +123,11 @@ def record(port: str, out: Path, *, scans: int | None = None, duration: float | 
                     break
         except KeyboardInterrupt:
             interrupted = True
+        except DriverError as exc:  # the sensor went silent or away: the bag keeps what came before
+            failure = exc
         stats = laser.stats.as_dict()
+    if failure is not None:
+        raise DriverError(f"{failure} (the {count} scans recorded before are in {out})") from None
     return {
         "port": port,
         "bag": str(out),

@@ -61,6 +61,7 @@ from seeknav.drivers.errors import (
     ScipError,
     ScipStatusError,
 )
+from seeknav.limits import MAX_BEAMS, MAX_RANGE_M
 from seeknav.sensors.laser import HOKUYO_URG04LX, LaserScan, LaserSpec
 
 __all__ = ["UrgDriver", "ReconnectPolicy", "SensorInfo", "DriverStats", "readings_to_ranges", "ClockSync"]
@@ -106,6 +107,29 @@ class ReconnectPolicy:
         for _ in range(self.attempts):
             yield delay
             delay = min(self.max_delay, delay * self.factor)
+
+
+def implausible_parameters(info: "SensorInfo") -> str:
+    """What is implausible in the geometry a sensor reports ("" when nothing): every key
+    present and numeric, ``1 <= ARES <= 65536``, ``0 <= AMIN <= AFRT <= AMAX < ARES``, at most
+    :data:`~seeknav.limits.MAX_BEAMS` steps, ``0 <= DMIN < DMAX <= MAX_RANGE_M``, ``SCAN`` in
+    1..6000 rpm."""
+    try:
+        ares, amin, amax, afrt = info.ares, info.amin, info.amax, info.afrt
+        dmin, dmax, rpm = info.dmin, info.dmax, info._int("SCAN")
+    except MalformedResponse as err:
+        return str(err)
+    if not 1 <= ares <= 65536:
+        return f"ARES {ares} (steps per revolution) is not in 1..65536"
+    if not 0 <= amin <= afrt <= amax < ares:
+        return f"AMIN {amin}, AFRT {afrt}, AMAX {amax} are not 0 <= AMIN <= AFRT <= AMAX < ARES ({ares})"
+    if amax - amin + 1 > MAX_BEAMS:
+        return f"AMIN..AMAX holds {amax - amin + 1} steps, more than {MAX_BEAMS}"
+    if not 0 <= dmin < dmax <= MAX_RANGE_M * 1000:
+        return f"DMIN {dmin} mm, DMAX {dmax} mm are not 0 <= DMIN < DMAX <= {MAX_RANGE_M * 1000:g}"
+    if not 1 <= rpm <= 6000:
+        return f"SCAN {rpm} rpm is not in 1..6000"
+    return ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -360,7 +384,8 @@ class UrgDriver:
         return self._with_recovery(once)
 
     def stream(self, *, count: int | None = None, encoding: int = 3, cluster: int = 1, interval: int = 0,
-               start: int | None = None, end: int | None = None) -> Iterator[LaserScan]:
+               start: int | None = None, end: int | None = None,
+               until: float | None = None) -> Iterator[LaserScan]:
         """Stream scans (``MD``, or ``MS`` with ``encoding=2``) until ``count`` scans or the caller stops.
 
         Damaged scans (bad check character, wrong shape) are counted in :attr:`stats` and
@@ -375,6 +400,9 @@ class UrgDriver:
             As for :meth:`scan`.
         interval
             Scans the sensor skips between two it sends (0..9).
+        until
+            A ``time.monotonic()`` deadline: the stream ends there (within one ``timeout``)
+            whatever the sensor sends, scans, acknowledgements only or bad frames.
 
         Yields
         ------
@@ -389,7 +417,7 @@ class UrgDriver:
         fruitless = 0  # reconnections in a row that brought no scan
         self._start_stream(command)
         try:
-            while count is None or yielded < count:
+            while (count is None or yielded < count) and (until is None or time.monotonic() < until):
                 try:
                     response = self._next_stream_response(command)
                 except (DeviceGone, DeviceTimeout):
@@ -522,7 +550,9 @@ class UrgDriver:
             parameters=scip.parse_info(self._command(scip.parameters_command())),
             status=scip.parse_info(self._command(scip.status_command())),
         )
-        _ = (self.info.amin, self.info.amax, self.info.afrt, self.info.ares)  # all present and numeric
+        problem = implausible_parameters(self.info)
+        if problem:
+            raise MalformedResponse(f"{self.port}: implausible sensor parameters: {problem}")
 
     def _close_port(self) -> None:
         port, self._serial = self._serial, None
