@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["describe", "add_seed", "seed_value", "number_in", "count_in", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
+__all__ = ["describe", "about", "add_seed", "seed_value", "number_in", "count_in", "add_out", "add_json", "progress", "print_json", "ensure_out_dir",
            "ensure_out_file"]
 
 
@@ -27,6 +27,20 @@ def seed_value(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
     return value
+
+
+@contextmanager
+def about(source: Any) -> Iterator[None]:
+    """Name ``source`` (the input being processed) in a :class:`~seeknav.errors.BadInput` raised
+    inside the block that names no file itself (an image too small for a detector ...)."""
+    from seeknav.errors import BadInput
+
+    try:
+        yield
+    except BadInput as exc:
+        if exc.source is not None:
+            raise
+        raise type(exc)(exc.message, source=source, line=exc.line, field=exc.field) from None
 
 
 def number_in(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[str], float]:

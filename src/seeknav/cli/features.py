@@ -11,7 +11,7 @@ import argparse
 import time
 from pathlib import Path
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_file, print_json
+from seeknav.cli.common import about, add_json, add_seed, ensure_out_file, print_json
 
 
 def add_method(p: argparse.ArgumentParser, default: str = "harris-sift", *, baseline: bool = False) -> None:
@@ -47,7 +47,8 @@ def run(args: argparse.Namespace) -> int:
     img = read_gray(args.image)
     method = create_method(args.method, **method_options(args))
     t0 = time.perf_counter()
-    feats = method(img)
+    with about(args.image):
+        feats = method(img)
     ms = (time.perf_counter() - t0) * 1000.0
     write_keypoints(args.out, feats)
     result = {"image": str(args.image), "method": args.method, "count": len(feats), "dimension": feats.dimension,

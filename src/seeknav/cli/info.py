@@ -46,7 +46,8 @@ def _topic(name: str, msgtype: str, count: int, first: float | None, last: float
 
 
 def _bag_topics(path: Path) -> list[dict[str, Any]]:
-    """Every topic of a bag with its count and rate, from the bag timestamps (nothing decoded)."""
+    """Every topic of a bag with its count and rate, from the messages' bag timestamps (counted
+    as read, never taken from ``metadata.yaml``; nothing decoded)."""
     from rosbags.highlevel import AnyReader
 
     from seeknav.errors import BadInput
@@ -57,15 +58,15 @@ def _bag_topics(path: Path) -> list[dict[str, Any]]:
     try:
         with AnyReader([bag.path]) as reader:
             for conn, ts, _raw in reader.messages():
-                s = span.setdefault(conn.topic, [math.inf, -math.inf])
+                s = span.setdefault(conn.topic, [math.inf, -math.inf, 0])
                 t = ts * 1e-9
-                s[0], s[1] = min(s[0], t), max(s[1], t)
+                s[0], s[1], s[2] = min(s[0], t), max(s[1], t), s[2] + 1
     except Exception as err:  # a truncated storage file
         raise BadInput(f"cannot read the bag: {type(err).__name__}: {err}", source=bag.path) from err
     out = []
     for name, topic in bag.topics().items():
-        first, last = span.get(name, (None, None))
-        out.append(_topic(name, topic.msgtype, topic.count, first, last))
+        first, last, count = span.get(name, (None, None, 0))  # counted, not the metadata's claim
+        out.append(_topic(name, topic.msgtype, count, first, last))
     return out
 
 
@@ -154,9 +155,12 @@ def run(args: argparse.Namespace) -> int:
     duration = "-" if info["duration_s"] is None else f"{info['duration_s']:.3f} s"
     rate = "-" if info["scan_rate_hz"] is None else f"{info['scan_rate_hz']:.2f} Hz"
     print(f"{info['file']}: {info['format']}")
-    print(f"  duration  {duration} ({info['start']} .. {info['end']})")
-    print(f"  scans     {info['scans']} at {rate}, {'/'.join(map(str, info['beams']))} beams, "
-          f"{info['field_of_view_deg']} deg, range max {info['range_max_m']} m")
+    span = "" if info["start"] is None else f" ({info['start']} .. {info['end']})"
+    print(f"  duration  {duration}{span}")
+    fov = "-" if info["field_of_view_deg"] is None else f"{info['field_of_view_deg']} deg"
+    reach = "-" if info["range_max_m"] is None else f"{info['range_max_m']} m"
+    beams = "/".join(map(str, info["beams"])) or "no"
+    print(f"  scans     {info['scans']} at {rate}, {beams} beams, {fov}, range max {reach}")
     print(f"  odometry  {'yes' if info['odometry'] else 'no'} ({info['scans_with_odometry']} scans); "
           f"logged poses {info['logged_poses']}; stamps not increasing {info['stamps_not_increasing']}"
           + (f"; malformed lines skipped {info['skipped']}" if info["skipped"] else ""))

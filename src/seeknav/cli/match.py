@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_file, number_in, print_json
+from seeknav.cli.common import about, add_json, add_seed, ensure_out_file, number_in, print_json
 from seeknav.cli.features import add_method, method_options
 
 
@@ -45,7 +45,10 @@ def run(args: argparse.Namespace) -> int:
     method = create_method(args.method, **method_options(args))
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
-    fa, fb = method(a), method(b)
+    with about(args.image1):
+        fa = method(a)
+    with about(args.image2):
+        fb = method(b)
     m = match_features(fa, fb, ratio=args.ratio)
     pa, pb = m.points(fa, fb)
     hom = estimate_homography(pa, pb, rng=rng)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, count_in, ensure_out_dir, ensure_out_file, number_in
+from seeknav.cli.common import about, add_json, add_seed, count_in, ensure_out_dir, ensure_out_file, number_in
 from seeknav.cli.features import add_method, method_options
 
 
@@ -67,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
         recognizer = FeatureRecognizer(model, ratio=args.ratio, min_score=args.min_score)
     else:
         images = [read_color(p) if color else read_gray(p) for p in args.train]
-        recognizer = make_recognizer(args.method, images, rng=rng, options=method_options(args),
-                                     ratio=args.ratio, min_score=args.min_score)
+        with about(", ".join(map(str, args.train))):
+            recognizer = make_recognizer(args.method, images, rng=rng, options=method_options(args),
+                                         ratio=args.ratio, min_score=args.min_score)
     if args.save_model is not None:
         if color:
             raise BadInput("the colour-contour baseline has no model file", field="--save-model")
@@ -80,11 +81,12 @@ def run(args: argparse.Namespace) -> int:
     for scene_path in args.scenes:
         scene = read_color(scene_path) if color else read_gray(scene_path)
         t0 = time.perf_counter()
-        if color:
-            det, scene_feats = recognizer.detect(scene, rng=rng), None
-        else:
-            scene_feats = recognizer.extractor(scene)
-            det = recognizer.detect_features(scene_feats, rng=rng)
+        with about(scene_path):
+            if color:
+                det, scene_feats = recognizer.detect(scene, rng=rng), None
+            else:
+                scene_feats = recognizer.extractor(scene)
+                det = recognizer.detect_features(scene_feats, rng=rng)
         ms = (time.perf_counter() - t0) * 1000.0
         result = {"scene": str(scene_path), **det.to_json(), "time_ms": round(ms, 3)}
         if args.draw is not None:

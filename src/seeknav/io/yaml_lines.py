@@ -38,11 +38,13 @@ class Loader(yaml.SafeLoader):
     string)."""
 
 
-Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
+class _FastLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """The same, parsed by libyaml when PyYAML has it (tens of times faster on large files)."""
+
+
+_EXPONENT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+for _cls in (Loader, _FastLoader):
+    _cls.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789."))
 
 
 class YamlDoc:
@@ -77,7 +79,7 @@ class YamlDoc:
         self._budget = self.MAX_NODES
         self._open: set[int] = set()
         try:
-            node = yaml.compose(text, Loader=Loader)
+            node = yaml.compose(text, Loader=_FastLoader)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             problem = getattr(exc, "problem", None) or str(exc)
@@ -88,17 +90,21 @@ class YamlDoc:
             raise ConfigError("not valid YAML: nested too deeply", source=source) from None
         if node is None:
             raise ConfigError("the file is empty", source=source)
+        self._constructor = yaml.SafeLoader("")  # one constructor for every scalar of the document
         try:
             self.data = self._to_python(node, "")
         except RecursionError:
             raise ConfigError("nested too deeply", source=source) from None
+        finally:
+            self._constructor.dispose()
 
     def _to_python(self, node: yaml.Node, path: str) -> Any:
         line = node.start_mark.line + 1
         self.lines[path] = line
         self._budget -= 1
         if self._budget < 0:
-            raise ConfigError(f"more than {self.MAX_NODES} values (aliases expand at every use)",
+            raise ConfigError(f"more than {self.MAX_NODES} values: a document this large is refused "
+                              "(aliases count at every use)",
                               source=self.source, line=line, field=path or None)
         if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
             if id(node) in self._open:
@@ -109,15 +115,12 @@ class YamlDoc:
                 return self._collection(node, path)
             finally:
                 self._open.discard(id(node))
-        loader = yaml.SafeLoader("")
         try:
-            return loader.construct_object(node, deep=True)
+            return self._constructor.construct_object(node, deep=True)
         except (yaml.YAMLError, ValueError, TypeError, OverflowError) as exc:
             problem = getattr(exc, "problem", None) or str(exc)
             raise ConfigError(f"not a valid {node.tag.rsplit(':', 1)[-1]} value: {problem}", source=self.source,
                               line=line, field=path or None) from None
-        finally:
-            loader.dispose()
 
     def _collection(self, node: yaml.Node, path: str) -> Any:
         if isinstance(node, yaml.MappingNode):

@@ -640,8 +640,12 @@ def scenario_path(name_or_path: str | Path) -> Path:
     return shipped
 
 
+MAX_SCENARIO_BYTES = 1 << 20
+"""Largest scenario file read (1 MiB: some 20 000 walls; the shipped ones are a few KB)."""
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a shipped scenario by name (``nao-three-landmarks``) or a scenario file by path."""
     path = scenario_path(name_or_path)
-    text = read_text(path, error=ConfigError)
+    text = read_text(path, error=ConfigError, max_bytes=MAX_SCENARIO_BYTES)
     return parse_scenario(text, source=str(path))
