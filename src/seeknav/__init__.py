@@ -15,4 +15,4 @@ __version__ = "0.1.0"
 
 # OpenCV's own bound on the pixels of an image it decodes (read once, when cv2 loads): the
 # same as seeknav's (seeknav.limits.MAX_PIXELS), for formats whose header seeknav does not read.
-_os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(1 << 25))
+_os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(1 << 23))

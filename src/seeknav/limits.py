@@ -13,7 +13,7 @@ limit                      why
 :data:`MAX_EXPANSION`      decompressed bytes per compressed byte beyond
                            :data:`MIN_EXPANDED_BYTES` (text logs compress 5-15 times)
 :data:`MAX_IMAGE_BYTES`    an image file
-:data:`MAX_PIXELS`         a decoded image (a 33-megapixel camera); checked on the header
+:data:`MAX_PIXELS`         a decoded image (a 4K frame); checked on the header
 :data:`MAX_GRID_CELLS`     an occupancy grid (a 400 m square at 5 cm)
 :data:`MAX_BEAMS`          beams of one scan (0.022 degree steps over 360 degrees)
 :data:`MAX_RANGE_M`        a scan's ``range_max`` (2D scanners reach 4-80 m)
@@ -73,8 +73,9 @@ MAX_EXPANSION = 100
 """... and beyond that to this many times its compressed size (a decompression bomb is refused)."""
 MAX_IMAGE_BYTES = 256 << 20
 """Largest image file read (bytes)."""
-MAX_PIXELS = 1 << 25
-"""Largest image decoded (pixels, 33.5 million): checked on the file's header before decoding."""
+MAX_PIXELS = 1 << 23
+"""Largest image decoded (pixels, 8.4 million: a 3840x2160 frame), checked on the file's header
+before decoding: Harris-SIFT features of an image this size peak at about 1.2 GB."""
 MAX_GRID_CELLS = 1 << 26
 """Largest occupancy grid (cells) read or grown."""
 MAX_BEAMS = 16384

@@ -57,7 +57,7 @@ DEFAULT_MAX_BYTES = 1 << 20
 """Largest sample (bytes of CDR) of a topic or service without a cap of its own."""
 
 MAX_BYTES = {
-    "/camera/image_raw": 3 * MAX_PIXELS // 4 + 4096,  # a 25-megapixel mono8 or an 8-megapixel rgb8 frame
+    "/camera/image_raw": 3 * MAX_PIXELS + 4096,  # an rgb8 frame of the largest size taken
     "/map": 16 << 20,  # a 4000 x 4000 cell map
     "/slam/ekf": 16 << 20,  # a filter state of about 700 landmarks
     "/slam/state": 16 << 20,
