@@ -154,3 +154,26 @@ def test_a_map_whose_image_is_too_large_is_one_line(bad, capsys):
 def test_scenario_files_that_are_not_regular_files(bad, capsys, name):
     code, err = run(["sim", "--scenario", bad[name], "--out", bad["folder"] + "/s"], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1 and bad[name] in err, err
+
+
+@pytest.mark.parametrize("compress", [None, gzip.compress, bz2.compress, lzma.compress])
+def test_the_format_is_sniffed_on_one_open_of_the_file(tmp_path, monkeypatch, compress):
+    import seeknav.io.text as text
+    from seeknav.io.laserlog import detect_log_format, read_laser_log
+
+    path = tmp_path / "log.clf"
+    data = (_robotlaser(181, 80.0) + "\n").encode()
+    path.write_bytes(compress(data) if compress else data)
+    opened: list[str] = []
+    real_open = os.open
+
+    def counting_open(p, *args, **kwargs):
+        opened.append(os.fspath(p))
+        return real_open(p, *args, **kwargs)
+
+    monkeypatch.setattr(text.os, "open", counting_open)
+    assert detect_log_format(path) == "carmen"
+    assert opened == [str(path)]  # magic bytes and first line from the same open
+    opened.clear()
+    assert len(list(read_laser_log(path))) == 1
+    assert opened == [str(path), str(path)]  # one to sniff, one to read
