@@ -19,7 +19,6 @@ import zlib
 import numpy as np
 import pytest
 
-from seeknav.cli.main import main
 from seeknav.geometry import Pose2
 from seeknav.io.carmen import format_robotlaser1
 from seeknav.io.images import image_size
@@ -89,13 +88,6 @@ def bad(tmp_path_factory) -> dict[str, str]:
     return out
 
 
-def run(argv: list[str], capsys) -> tuple[int, str]:
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr().err
-
 
 LOG_COMMANDS = [
     "info {f}",
@@ -119,9 +111,9 @@ LOG_CASES = {
 
 @pytest.mark.parametrize("command", LOG_COMMANDS, ids=lambda c: c.split()[0])
 @pytest.mark.parametrize("name", sorted(LOG_CASES))
-def test_log_readers_end_at_once_with_one_line(bad, capsys, command, name):
+def test_log_readers_end_at_once_with_one_line(bad, cli, command, name):
     argv = command.format(f=bad[name], folder=bad["folder"]).split()
-    code, err = run(argv, capsys)
+    code, _, err = cli(argv)
     lines = err.strip().splitlines()
     assert code == 2, err
     assert len(lines) == 1 and "Traceback" not in err, err
@@ -129,30 +121,30 @@ def test_log_readers_end_at_once_with_one_line(bad, capsys, command, name):
 
 
 @pytest.mark.parametrize("kind", sorted(IMAGES))
-def test_every_image_header_is_checked_before_decoding(bad, capsys, kind):
+def test_every_image_header_is_checked_before_decoding(bad, cli, kind):
     size = image_size(IMAGES[kind])
     assert size is not None and size[1] * size[2] > MAX_PIXELS
-    code, err = run(["features", bad[f"huge.{kind}"], "--out", bad["folder"] + "/k.txt"], capsys)
+    code, _, err = cli(["features", bad[f"huge.{kind}"], "--out", bad["folder"] + "/k.txt"])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1, err
     assert bad[f"huge.{kind}"] in lines[0] and f"{size[1]}x{size[2]} pixels" in lines[0], lines[0]
 
 
 @pytest.mark.parametrize("name", ["fifo.log", "zero", "loop.log"])
-def test_image_commands_refuse_what_is_not_a_regular_file(bad, capsys, name):
-    code, err = run(["match", bad[name], bad[name]], capsys)
+def test_image_commands_refuse_what_is_not_a_regular_file(bad, cli, name):
+    code, _, err = cli(["match", bad[name], bad[name]])
     assert code == 2 and len(err.strip().splitlines()) == 1 and bad[name] in err, err
 
 
-def test_a_map_whose_image_is_too_large_is_one_line(bad, capsys):
-    code, err = run(["nav-trial", "--map", bad["map.yaml"], "--out", bad["folder"] + "/n"], capsys)
+def test_a_map_whose_image_is_too_large_is_one_line(bad, cli):
+    code, _, err = cli(["nav-trial", "--map", bad["map.yaml"], "--out", bad["folder"] + "/n"])
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert bad["map.yaml"] in err and "image:" in err and "100000x100000" in err
 
 
 @pytest.mark.parametrize("name", ["fifo.log", "zero"])
-def test_scenario_files_that_are_not_regular_files(bad, capsys, name):
-    code, err = run(["sim", "--scenario", bad[name], "--out", bad["folder"] + "/s"], capsys)
+def test_scenario_files_that_are_not_regular_files(bad, cli, name):
+    code, _, err = cli(["sim", "--scenario", bad[name], "--out", bad["folder"] + "/s"])
     assert code == 2 and len(err.strip().splitlines()) == 1 and bad[name] in err, err
 
 

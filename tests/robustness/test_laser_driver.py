@@ -12,21 +12,12 @@ import pytest
 
 pytest.importorskip("serial")
 
-from seeknav.cli.main import main  # noqa: E402
 from seeknav.drivers.emulator import URG_04LX, UrgEmulator, sequence_source  # noqa: E402
 from seeknav.io.ros2bag import read_ros2_bag  # noqa: E402
 from seeknav.sensors.laser import LaserScan  # noqa: E402
 
 N = URG_04LX.n_steps
 
-
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 @pytest.mark.parametrize(("change", "words"), [
@@ -36,18 +27,18 @@ def run(argv: list[str], capsys) -> tuple[int, str, str]:
     ({"dmin": 30, "dmax": 10}, "DMIN 30 mm, DMAX 10 mm"),
     ({"scan_rpm": 0}, "SCAN 0 rpm"),
 ])
-def test_implausible_sensor_parameters_are_one_line(tmp_path, capsys, change, words):
+def test_implausible_sensor_parameters_are_one_line(tmp_path, cli, change, words):
     model = dataclasses.replace(URG_04LX, **change)
     with UrgEmulator(sequence_source([np.ones(N)]), speed=None, model=model) as emu:
-        code, _, err = run(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--scans", "2",
-                            "--timeout", "0.5"], capsys)
+        code, _, err = cli(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--scans", "2",
+                            "--timeout", "0.5"])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
     assert "implausible sensor parameters" in lines[0] and words in lines[0] and "--port" in lines[0], lines[0]
     assert not (tmp_path / "bag").exists()
 
 
-def test_duration_is_wall_time_when_every_frame_is_bad(tmp_path, capsys):
+def test_duration_is_wall_time_when_every_frame_is_bad(tmp_path, cli):
     stop = threading.Event()
     with UrgEmulator(sequence_source([np.ones(N)]), speed=1.0) as emu:
         def spoil():  # every scan the sensor sends has a wrong check character
@@ -58,8 +49,8 @@ def test_duration_is_wall_time_when_every_frame_is_bad(tmp_path, capsys):
         spoiler = threading.Thread(target=spoil, daemon=True)
         spoiler.start()
         try:
-            code, out, err = run(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--duration", "1.5",
-                                  "--json"], capsys)
+            code, out, err = cli(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--duration", "1.5",
+                                  "--json"])
         finally:
             stop.set()
             spoiler.join()
@@ -70,7 +61,7 @@ def test_duration_is_wall_time_when_every_frame_is_bad(tmp_path, capsys):
     assert report["scans"] == 0 and report["driver"]["checksum_errors"] > 0  # it ended, on time, with none
 
 
-def test_a_sensor_that_goes_silent_keeps_the_scans_recorded(tmp_path, capsys):
+def test_a_sensor_that_goes_silent_keeps_the_scans_recorded(tmp_path, cli):
     bag = tmp_path / "bag"
     sent = []
     holder = {}
@@ -82,8 +73,7 @@ def test_a_sensor_that_goes_silent_keeps_the_scans_recorded(tmp_path, capsys):
 
     with UrgEmulator(sequence_source([np.full(N, 1.5)]), speed=4.0, on_scan=on_scan) as emu:
         holder["emu"] = emu
-        code, _, err = run(["laser", "--port", emu.port, "--out", str(bag), "--scans", "100", "--timeout", "0.3"],
-                           capsys)
+        code, _, err = cli(["laser", "--port", emu.port, "--out", str(bag), "--scans", "100", "--timeout", "0.3"])
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1, err
     scans = [m for m in read_ros2_bag(bag) if isinstance(m, LaserScan)]

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import pytest
 
-from seeknav.cli.main import main
 pytest.importorskip("serial")
 
 from seeknav.drivers.emulator import UrgEmulator, sequence_source  # noqa: E402
@@ -14,13 +13,6 @@ from seeknav.sensors.laser import HOKUYO_URG04LX  # noqa: E402
 
 SOURCE = sequence_source([HOKUYO_URG04LX.scan([1.0] * HOKUYO_URG04LX.n_beams)])
 
-
-def run(argv: list[str], capsys) -> tuple[int, str]:
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize("kind", ["file", "folder"])
@@ -35,10 +27,10 @@ def test_the_emulator_link_never_replaces_a_file(tmp_path, kind):
     assert (target.read_text() == "keep me") if kind == "file" else target.is_dir()
 
 
-def test_the_laser_command_says_so_in_one_line(tmp_path, capsys):
+def test_the_laser_command_says_so_in_one_line(tmp_path, cli):
     target = tmp_path / "precious.txt"
     target.write_text("keep me")
-    code, err = run(["laser", "--emulate", "--link", str(target), "--duration", "0.1"], capsys)
+    code, _, err = cli(["laser", "--emulate", "--link", str(target), "--duration", "0.1"])
     assert code == 2 and len(err.strip().splitlines()) == 1 and str(target) in err, err
     assert target.read_text() == "keep me"
 
@@ -72,9 +64,9 @@ def test_a_stale_link_is_replaced(tmp_path):
     "launch --max-time inf",
     "find-object --standoff 1e6",
 ])
-def test_numeric_options_have_a_range_named_in_one_line(argv, capsys, tmp_path):
+def test_numeric_options_have_a_range_named_in_one_line(argv, cli, tmp_path):
     args = argv.split() + (["--out", str(tmp_path / "o")] if argv.split()[0] in ("sim", "demo", "nav-trial") else [])
-    code, err = run(args, capsys)
+    code, _, err = cli(args)
     lines = err.strip().splitlines()
     option = [a for a in argv.split() if a.startswith("--")][-1]
     assert code == 2 and len(lines) == 1, err

@@ -23,14 +23,6 @@ from seeknav.io.outdir import MANIFEST_NAME, PREVIOUS_NAME, clean_stale_temps, r
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 
-def run(argv: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
 
 def _dead_pid() -> int:
     proc = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -80,18 +72,18 @@ def test_temporaries_of_dead_processes_are_removed_and_live_ones_kept(tmp_path):
     assert len(removed) == 2 and not bag.exists() and live.exists()
 
 
-def test_a_rerun_cleans_what_a_killed_run_left(tmp_path, capsys):
+def test_a_rerun_cleans_what_a_killed_run_left(tmp_path, cli):
     out = tmp_path / "out"
     out.mkdir()
     dead = _dead_pid()
     stale = out / f".run.mcap.{dead}.seeknav-tmp.k9.mcap.tmp"
     stale.write_bytes(b"\0" * 4096)
-    code, _, err = run(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)], capsys)
+    code, _, err = cli(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)])
     assert code == 0, err
     assert not stale.exists()
 
 
-def test_two_runs_into_one_folder_the_second_is_refused(tmp_path, capsys):
+def test_two_runs_into_one_folder_the_second_is_refused(tmp_path, cli):
     out = tmp_path / "out"
     out.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
@@ -103,7 +95,7 @@ def test_two_runs_into_one_folder_the_second_is_refused(tmp_path, capsys):
         """)], env=dict(os.environ, PYTHONPATH=SRC), stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
-        code, _, err = run(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)], capsys)
+        code, _, err = cli(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)])
         lines = err.strip().splitlines()
         assert code == 2 and len(lines) == 1, err
         assert f"another seeknav run (process {holder.pid})" in lines[0] and "--out" in lines[0]
@@ -111,17 +103,17 @@ def test_two_runs_into_one_folder_the_second_is_refused(tmp_path, capsys):
         holder.kill()
         holder.wait()
     # the holder was killed outright: the kernel dropped its lock, the next run goes ahead
-    code, _, err = run(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)], capsys)
+    code, _, err = cli(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)])
     assert code == 0, err
 
 
-def test_files_an_earlier_run_wrote_and_this_one_did_not_are_moved_aside(tmp_path, capsys):
+def test_files_an_earlier_run_wrote_and_this_one_did_not_are_moved_aside(tmp_path, cli):
     out = tmp_path / "out"
     out.mkdir()
     (out / "speech_07.wav").write_bytes(b"RIFF")  # an earlier, longer run's output
     (out / "notes.txt").write_text("the user's own file")  # never seeknav's: stays
     (out / MANIFEST_NAME).write_text(json.dumps({"files": ["speech_07.wav"]}))
-    code, _, err = run(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)], capsys)
+    code, _, err = cli(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)])
     assert code == 0, err
     assert not (out / "speech_07.wav").exists() and (out / PREVIOUS_NAME / "speech_07.wav").read_bytes() == b"RIFF"
     assert (out / "notes.txt").exists()
@@ -146,7 +138,7 @@ def test_a_closed_pipe_ends_quietly(capsys, monkeypatch):
     assert "Traceback" not in capsys.readouterr().err
 
 
-def test_a_full_disk_is_one_line_and_leaves_no_temporaries(tmp_path, capsys, monkeypatch):
+def test_a_full_disk_is_one_line_and_leaves_no_temporaries(tmp_path, cli, monkeypatch):
     import seeknav.io.atomic as atomic
 
     def full(src, dst):
@@ -154,7 +146,7 @@ def test_a_full_disk_is_one_line_and_leaves_no_temporaries(tmp_path, capsys, mon
 
     monkeypatch.setattr(atomic.os, "replace", full)
     out = tmp_path / "out"
-    code, _, err = run(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)], capsys)
+    code, _, err = cli(["sim", "--scenario", "lab-five-goals", "--duration", "1", "--out", str(out)])
     lines = err.strip().splitlines()
     monkeypatch.undo()
     assert code == 1 and len(lines) == 1 and "No space left on device" in lines[0], err

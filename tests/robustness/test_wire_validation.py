@@ -231,13 +231,9 @@ def _drive(topic: str, msg) -> None:
     if topic == P.CMD_VEL:
         robot.command_velocity(float(msg.linear.x), float(msg.angular.z))
     elif topic == P.ROBOT_STEP:
-        for c in msg.commands:
-            if c.kind == P.VELOCITY:
-                robot.command_velocity(float(c.v), float(c.w))
-            elif c.kind == P.STEP:
-                robot.command_step(P.pose_from_pose2d(c.step))
-            elif c.kind == P.STOP:
-                robot.stop()
+        from seeknav.nodes.robot import apply_commands
+
+        apply_commands(robot, msg.commands)
         assert 0.0 <= msg.dt <= 10.0
     else:
         Odometry(float(msg.odom_stamp), P.pose_from_pose2d(msg.odom_pose), float(msg.v), float(msg.w))

@@ -37,7 +37,7 @@ from seeknav.robot import CameraFrame, Odometry, RobotKind
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
 
-__all__ = ["run_robot_node", "RemoteRobot", "RobotDescription"]
+__all__ = ["run_robot_node", "apply_commands", "RemoteRobot", "RobotDescription"]
 
 LOCKSTEP_QOS = QosProfile(depth=50)  # reliable; deep enough that a tick's messages never push each other out
 
@@ -136,13 +136,7 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
             continue
         if int(req.tick) != tick:  # a stale or repeated request: the tick it answers has passed
             continue
-        for c in req.commands:
-            if c.kind == P.VELOCITY:
-                robot.command_velocity(float(c.v), float(c.w))
-            elif c.kind == P.STEP:
-                robot.command_step(P.pose_from_pose2d(c.step))
-            elif c.kind == P.STOP:
-                robot.stop()
+        apply_commands(robot, req.commands)
         if req.done:
             break
         robot.step(float(req.dt))
@@ -150,6 +144,17 @@ def run_robot_node(node: Node, scenario: Any, *, seed: int, out: Path | None = N
         tick += 1
         publish_tick(tick)
     return _finish(sim, tick, truth, out, log)
+
+
+def apply_commands(robot: Any, commands: Any) -> None:
+    """Give ``robot`` the ``seeknav_msgs/RobotCommand`` list of one (validated) step request."""
+    for c in commands:
+        if c.kind == P.VELOCITY:
+            robot.command_velocity(float(c.v), float(c.w))
+        elif c.kind == P.STEP:
+            robot.command_step(P.pose_from_pose2d(c.step))
+        elif c.kind == P.STOP:
+            robot.stop()
 
 
 def _run_realtime(node: Node, robot: Any, sim: Any, publish_tick: Any, truth: list, *, dt: float,
