@@ -67,6 +67,13 @@ def good_messages() -> dict[str, tuple[str, object]]:
         P.SLAM_SERVICE: ("seeknav_msgs/msg/EkfRequest", ekf),
         P.RECOGNIZE_SERVICE: ("seeknav_msgs/msg/RecognizeRequest", T["seeknav_msgs/msg/RecognizeRequest"](
             header=header_msg(1_000_000_000, "camera"), sequence=1, names=["F1", "F2"])),
+        # the replies the mission takes
+        P.SLAM_SERVICE + "#reply": ("seeknav_msgs/msg/EkfState", P.ekf_state_msg(snap, stamp=1.0, sequence=3)),
+        P.RECOGNIZE_SERVICE + "#reply": ("seeknav_msgs/msg/RecognizeReply", T["seeknav_msgs/msg/RecognizeReply"](
+            header=header_msg(1_000_000_000, "camera"), sequence=1, frame_found=True, results=[
+                T["seeknav_msgs/msg/Recognition"](name="F1", found=True, score=9, inliers=7,
+                                                  outline=np.array([0.0, 0, 10, 0, 10, 10, 0, 10]),
+                                                  model_points=np.array([1.0, 2.0]), scene_points=np.array([3.0, 4.0]))])),
     }
 
 
@@ -203,6 +210,11 @@ def _apply(topic: str, msg, service: SlamService) -> None:
     """The conversions and state changes a node makes of an accepted message."""
     if topic == P.SLAM_SERVICE:
         service.handle(msg)
+    elif topic == P.SLAM_SERVICE + "#reply":
+        EkfSlam(WalkMotionModel()).restore(P.snapshot_from_msg(msg))  # what RemoteSlam does with it
+    elif topic == P.RECOGNIZE_SERVICE + "#reply":
+        for r in msg.results:
+            P.unflat_points(r.outline), P.unflat_points(r.model_points), P.unflat_points(r.scene_points)
     elif topic == P.IMAGE:
         R.image_from_msg(msg)
     elif topic == P.SCAN:

@@ -130,6 +130,7 @@ class RemoteLook:
         self.timeout = timeout
         self._seq = 0
         self.points: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._guard = WireGuard()
 
     def __call__(self, frame: CameraFrame, names: Sequence[str]) -> tuple[None, list[tuple[str, Detection]]]:
         self._seq += 1
@@ -137,6 +138,8 @@ class RemoteLook:
             header=header_msg(stamp_to_ns(frame.stamp, what="frame"), frame.frame_id), sequence=self._seq,
             names=list(names))
         reply = self._client.call(req, timeout=self.timeout)
+        if not self._guard.accept(P.RECOGNIZE_SERVICE, "seeknav_msgs/msg/RecognizeReply", reply):
+            raise NodeUnavailable("recognizer: a reply out of range (dropped)")
         if not reply.frame_found:
             raise NodeUnavailable(f"recognizer: it never got the frame of {frame.stamp:.3f} s")
         out = []

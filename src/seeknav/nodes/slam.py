@@ -144,6 +144,7 @@ class RemoteSlam:
                                new_landmarks="labelled")
         self.calls = 0
         self.pauses: list[tuple[float, float]] = []
+        self._guard = WireGuard()
         self._request(P.OP_RESET)
 
     # -------------------------------------------------------------------- requests
@@ -173,6 +174,8 @@ class RemoteSlam:
                     reply = self._client.call(self._message(op, seq, **fields), timeout=self.timeout)
                 if reply.error:
                     raise NodeUnavailable(f"slam: {reply.error}")
+                if not self._guard.accept(P.SLAM_SERVICE, "seeknav_msgs/msg/EkfState", reply):
+                    raise NodeUnavailable("slam: a reply out of range (dropped)")
                 break
             except NodeUnavailable:
                 if paused_at is None:

@@ -263,9 +263,8 @@ def check_ekf_state(msg: Any, field: str = "state") -> None:
     n = len(msg.ids)
     check_count(n, f"{field}.ids", lo=0, hi=MAX_LANDMARKS)
     dim = 3 + 2 * n
-    if len(msg.mean) not in (0, dim):
+    if len(msg.mean) != dim:
         raise BadInput(f"{len(msg.mean)} values for {n} landmarks ({dim} expected)", field=f"{field}.mean")
-    dim = len(msg.mean)
     _finite_array(msg.mean, f"{field}.mean", limit=MAX_COORDINATE_M)
     _finite_array(msg.covariance, f"{field}.covariance", size=dim * dim, limit=1e12)
     for name in ("labels", "counts"):
@@ -307,6 +306,25 @@ def check_recognize_request(msg: Any) -> None:
         _text(name, f"names[{i}]")
 
 
+def check_recognize_reply(msg: Any) -> None:
+    """``seeknav_msgs/RecognizeReply``: at most ``MAX_NAMES`` results, each with sane counts and
+    finite point lists of whole ``(x, y)`` pairs."""
+    _header(msg)
+    if len(msg.results) > MAX_NAMES:
+        raise BadInput(f"{len(msg.results)} results, more than {MAX_NAMES}", field="results")
+    for i, r in enumerate(msg.results):
+        field = f"results[{i}]"
+        _text(r.name, f"{field}.name")
+        check_count(int(r.score), f"{field}.score", lo=0, hi=10**7)
+        check_count(int(r.inliers), f"{field}.inliers", lo=0, hi=10**7)
+        for name, most in (("outline", 64), ("model_points", 2 * 10**6), ("scene_points", 2 * 10**6)):
+            values = _finite_array(getattr(r, name), f"{field}.{name}", limit=MAX_COORDINATE_M)
+            if values.size % 2 or values.size > most:
+                raise BadInput(f"{values.size} values: not (x, y) pairs, or more than {most}", field=f"{field}.{name}")
+        if len(r.model_points) != len(r.scene_points):
+            raise BadInput("model and scene points differ in number", field=f"{field}.scene_points")
+
+
 CHECKS: dict[str, Callable[[Any], None]] = {
     "geometry_msgs/msg/Twist": check_twist,
     "geometry_msgs/msg/PoseStamped": check_pose_stamped,
@@ -319,6 +337,7 @@ CHECKS: dict[str, Callable[[Any], None]] = {
     "seeknav_msgs/msg/EkfRequest": check_ekf_request,
     "seeknav_msgs/msg/EkfState": check_ekf_state,
     "seeknav_msgs/msg/RecognizeRequest": check_recognize_request,
+    "seeknav_msgs/msg/RecognizeReply": check_recognize_reply,
 }
 """The check of each message type a node takes."""
 
