@@ -190,3 +190,16 @@ def test_a_launched_node_ends_with_its_launch_even_on_sigkill(tmp_path):
 def _release():
     yield
     release_all()  # main releases its claims itself; this is for a test that failed half-way
+
+
+@pytest.mark.parametrize(("raised", "status"), [(OSError(errno.ENOSPC, "No space left on device"), "failed"),
+                                                (KeyboardInterrupt(), "interrupted")])
+def test_a_run_that_dies_does_not_say_running_forever(tmp_path, raised, status):
+    report = tmp_path / "report.json"
+    with pytest.raises(type(raised)), InterruptibleRun(report, command="slam"):
+        assert json.loads(report.read_text())["status"] == "running"
+        raise raised
+    written = json.loads(report.read_text())
+    assert written["status"] == status
+    if status == "failed":
+        assert "No space left on device" in written["error"]

@@ -123,13 +123,34 @@ class InterruptibleRun:
         write_json_atomic(self.report_path, {"command": self.command, "status": "running",
                                              "started_unix_s": round(time.time(), 3)})
 
-    def __exit__(self, *exc: object) -> bool:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: object) -> bool:
+        if exc is not None and self.status is None and self.report_path is not None:
+            self._record_failure(exc)
         if self in _active:
             _active.remove(self)
         for sig, handler in self._previous.items():
             signal.signal(sig, handler)
         self._previous.clear()
         return False
+
+    def _record_failure(self, exc: BaseException) -> None:
+        """Replace the "running" report with what ended the run (a second Ctrl-C, SIGTERM, a
+        full disk, an error), so that it never says "running" forever; best effort: a disk too
+        full for the report leaves the "running" one."""
+        from seeknav.io.atomic import write_json_atomic
+
+        if isinstance(exc, KeyboardInterrupt):
+            name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+            report: dict[str, Any] = {"command": self.command, "status": "interrupted",
+                                      "interrupted": {"after_s": round(time.perf_counter() - self._started, 3),
+                                                      "signal": name, "done": {}}}
+        else:
+            report = {"command": self.command, "status": "failed",
+                      "error": " ".join(f"{type(exc).__name__}: {exc}".split())}
+        try:
+            write_json_atomic(self.report_path, report)  # type: ignore[arg-type]
+        except (OSError, ValueError):
+            pass
 
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self.stop_requested:  # the second Ctrl-C: stop now
