@@ -411,9 +411,9 @@ class FoxgloveMcapWriter:
 def _open_reader(path: Path) -> tuple[Any, Any]:
     from mcap.reader import make_reader
 
-    if not path.is_file():
-        raise BadInput("no such file", source=path)
-    stream = open(path, "rb")
+    from seeknav.io.text import open_binary
+
+    stream = open_binary(path)  # a regular file only (a FIFO or a device would block the reader)
     try:
         return stream, make_reader(stream)
     except Exception as err:
