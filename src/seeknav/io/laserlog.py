@@ -4,15 +4,17 @@ Every reader yields the same record, :class:`LaserLogRecord`: the scan, the whee
 the scan (``odom_T_base``), the pose the log itself gives for the scan when it has one (the
 SLAM-corrected pose of the CARMEN Radish logs), and where the laser sits on the robot.
 
-Which reader is used is decided by the content (a gzip stream is looked into), with the
-file name as a tie-breaker:
+Text logs may be plain or compressed with gzip, bzip2 or xz (told by their magic bytes, not
+their name); compressed logs are streamed, never decompressed to disk or memory whole. Which
+reader is used is decided by the content (a compressed stream is looked into), with the file
+name as a tie-breaker:
 
 =====================  =============================================================
 format                 recognized by
 =====================  =============================================================
 ``carmen``             a first message line starting with a CARMEN message name
                        (``PARAM``, ``ODOM``, ``FLASER``, ``ROBOTLASER1`` ...);
-                       ``.log``, ``.clf``, ``.log.gz``
+                       ``.log``, ``.clf`` (each also with ``.gz``, ``.bz2``, ``.xz``)
 ``mines``              a first line of integers, 706 or 707 of them (the URG-04LX
                        log of the CoreSLAM / BreezySLAM ``exp2.dat``); ``.dat``
 ``ros2``               a folder with ``metadata.yaml`` (or a ``.db3`` / ``.mcap`` file
