@@ -10,8 +10,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-__all__ = ["describe", "add_seed", "seed_value", "add_out", "add_json", "progress", "print_json", "json_safe",
-           "ensure_out_dir",
+__all__ = ["describe", "about", "add_seed", "seed_value", "number_in", "count_in", "add_out", "add_json",
+           "progress", "print_json", "json_safe", "ensure_out_dir",
            "ensure_out_file"]
 
 
@@ -29,6 +29,57 @@ def seed_value(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {value}")
     return value
+
+
+@contextmanager
+def about(source: Any) -> Iterator[None]:
+    """Name ``source`` (the input being processed) in a :class:`~seeknav.errors.BadInput` raised
+    inside the block that names no file itself (an image too small for a detector ...)."""
+    from seeknav.errors import BadInput
+
+    try:
+        yield
+    except BadInput as exc:
+        if exc.source is not None:
+            raise
+        raise type(exc)(exc.message, source=source, line=exc.line, field=exc.field) from None
+
+
+def number_in(lo: float, hi: float, *, lo_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``);
+    the usage error names the range."""
+
+    def parse(text: str) -> float:
+        from seeknav.errors import BadInput
+        from seeknav.limits import check_number
+
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid number: {text!r}") from None
+        try:
+            return check_number(value, "value", lo=lo, hi=hi, lo_open=lo_open)
+        except BadInput as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+
+    parse.__name__ = "number"
+    return parse
+
+
+def count_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse ``type``: an integer in ``[lo, hi]``; the usage error names the range."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} is out of range [{lo}, {hi}]")
+        return value
+
+    parse.__name__ = "int"
+    return parse
 
 
 def add_seed(parser: argparse.ArgumentParser, default: int | None = None) -> None:
@@ -53,7 +104,9 @@ def add_json(parser: argparse.ArgumentParser) -> None:
 
 
 def ensure_out_dir(path: Path, option: str = "--out") -> Path:
-    """Create the output folder (and parents); a file in the way is a usage error naming ``option``."""
+    """Create the output folder (and parents) and claim it for this run (a lock, see
+    :func:`seeknav.io.outdir.claim`); a file in the way, or another run writing there, is a
+    usage error naming ``option``."""
     from seeknav.errors import BadInput
 
     if path.exists() and not path.is_dir():
@@ -63,6 +116,9 @@ def ensure_out_dir(path: Path, option: str = "--out") -> Path:
     except OSError as exc:
         raise BadInput(f"cannot create the folder: {exc.strerror or exc.__class__.__name__}", source=path,
                        field=option) from None
+    from seeknav.io.outdir import claim
+
+    claim(path, option=option)  # the run owns it: a lock, stale temporaries gone (seeknav.io.outdir)
     return path
 
 
@@ -81,6 +137,9 @@ def ensure_out_file(path: Path, option: str) -> Path:
     except OSError as exc:
         raise BadInput(f"cannot create its folder: {exc.strerror or exc.__class__.__name__}", source=path,
                        field=option) from None
+    from seeknav.io.outdir import clean_stale_temps
+
+    clean_stale_temps(parent)
     return path
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_file, print_json
+from seeknav.cli.common import about, add_json, add_seed, ensure_out_file, number_in, print_json
 from seeknav.cli.features import add_method, method_options
 
 
@@ -30,7 +30,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("image1", type=Path)
     p.add_argument("image2", type=Path)
     add_method(p)
-    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO,
+                   help=f"Lowe's ratio (default {DEFAULT_RATIO})")
     p.add_argument("--views", action=argparse.BooleanOptionalAction, default=True,
                    help="also describe IMG1 seen obliquely (affine view synthesis; default on)")
     p.add_argument("--draw", type=Path, default=None, metavar="FILE", help="write a picture of the matches (PNG)")
@@ -55,8 +56,10 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"must be in (0, 1], got {args.ratio}", field="--ratio")
     t0 = time.perf_counter()
     views = args.views and not method.binary  # FGINN, which the views need, is for float descriptors
-    fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if views else method(a)
-    fb = method(b)
+    with about(args.image1):
+        fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if views else method(a)
+    with about(args.image2):
+        fb = method(b)
     fit = fit_pair(fa, fb, rng=rng, options=MatchOptions(ratio=args.ratio,
                                                          separation=SYNTHESIS_SEPARATION if views else None))
     m, hom = fit.matches, fit.homography

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_seed, ensure_out_dir, ensure_out_file
+from seeknav.cli.common import about, add_json, add_seed, count_in, ensure_out_dir, ensure_out_file, number_in
 from seeknav.cli.features import add_method, method_options
 
 
@@ -42,8 +42,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scenes", type=Path, nargs="*", metavar="SCENE")
     _scenes_anywhere(p)
     add_method(p, baseline=True)
-    p.add_argument("--ratio", type=float, default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
-    p.add_argument("--min-score", type=int, default=DEFAULT_MIN_SCORE,
+    p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO, help=f"Lowe's ratio (default {DEFAULT_RATIO})")
+    p.add_argument("--min-score", type=count_in(1, 100_000), default=DEFAULT_MIN_SCORE,
                    help=f"recognized at this many two-way matches (default {DEFAULT_MIN_SCORE})")
     p.add_argument("--views", action="store_true",
                    help="also train on simulated oblique views of the reference image (affine view synthesis)")
@@ -98,9 +98,10 @@ def run(args: argparse.Namespace) -> int:
         recognizer = FeatureRecognizer(model, ratio=args.ratio, min_score=args.min_score)
     else:
         images = [read_color(p) if color else read_gray(p) for p in args.train]
-        recognizer = make_recognizer(args.method, images, rng=rng, options=method_options(args),
-                                     ratio=args.ratio, min_score=args.min_score,
-                                     tilts=DEFAULT_TILTS if args.views and not color else ())
+        with about(", ".join(map(str, args.train))):
+            recognizer = make_recognizer(args.method, images, rng=rng, options=method_options(args),
+                                         ratio=args.ratio, min_score=args.min_score,
+                                         tilts=DEFAULT_TILTS if args.views and not color else ())
     if args.save_model is not None:
         if color:
             raise BadInput("the colour-contour baseline has no model file", field="--save-model")
@@ -112,11 +113,12 @@ def run(args: argparse.Namespace) -> int:
     for scene_path in args.scenes:
         scene = read_color(scene_path) if color else read_gray(scene_path)
         t0 = time.perf_counter()
-        if color:
-            det, scene_feats = recognizer.detect(scene, rng=rng), None
-        else:
-            scene_feats = recognizer.extractor(scene)
-            det = recognizer.detect_features(scene_feats, rng=rng, scene_size=(scene.shape[1], scene.shape[0]))
+        with about(scene_path):
+            if color:
+                det, scene_feats = recognizer.detect(scene, rng=rng), None
+            else:
+                scene_feats = recognizer.extractor(scene)
+                det = recognizer.detect_features(scene_feats, rng=rng, scene_size=(scene.shape[1], scene.shape[0]))
         ms = (time.perf_counter() - t0) * 1000.0
         result = {"scene": str(scene_path), **det.to_json(), "time_ms": round(ms, 3)}
         if args.draw is not None:

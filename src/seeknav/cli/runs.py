@@ -38,12 +38,30 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "exit_status", "stop_requested"]
+__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "Terminated", "exit_status", "stop_requested",
+           "terminate_on_sigterm"]
 
 EXIT_INTERRUPTED = 130
 """Exit status of a command stopped by SIGINT (128 + 2)."""
 
 _active: list["InterruptibleRun"] = []
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's ``KeyboardInterrupt`` would be: the same clean-up runs
+    (temporaries removed, nothing half-written), and the command exits with 143."""
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated
+
+
+def terminate_on_sigterm() -> Any:
+    """Make SIGTERM raise :class:`Terminated` (in the main thread; returns the previous
+    handler, or ``None`` where no handler can be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_terminated)
 
 
 def stop_requested() -> bool:
@@ -63,7 +81,8 @@ class InterruptibleRun:
     command
         The subcommand's name, recorded in the "running" report.
     signals
-        The signals that ask the run to stop (default SIGINT; SIGTERM may be added).
+        The signals that ask the run to stop (default SIGINT and SIGTERM: a service manager's
+        stop is handled as Ctrl-C is).
 
     Attributes
     ----------
@@ -74,13 +93,14 @@ class InterruptibleRun:
     """
 
     def __init__(self, report_path: str | Path | None, *, command: str = "",
-                 signals: tuple[int, ...] = (signal.SIGINT,)) -> None:
+                 signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
         self.report_path = None if report_path is None else Path(report_path)
         self.command = command
         self.signals = signals
         self.stop_requested = False
         self.requested_after_s: float | None = None
         self.status: str | None = None
+        self.signal: int = signal.SIGINT
         self._started = 0.0
         self._previous: dict[int, Any] = {}
 
@@ -103,7 +123,9 @@ class InterruptibleRun:
         write_json_atomic(self.report_path, {"command": self.command, "status": "running",
                                              "started_unix_s": round(time.time(), 3)})
 
-    def __exit__(self, *exc: object) -> bool:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: object) -> bool:
+        if exc is not None and self.status is None and self.report_path is not None:
+            self._record_failure(exc)
         if self in _active:
             _active.remove(self)
         for sig, handler in self._previous.items():
@@ -111,10 +133,30 @@ class InterruptibleRun:
         self._previous.clear()
         return False
 
+    def _record_failure(self, exc: BaseException) -> None:
+        """Replace the "running" report with what ended the run (a second Ctrl-C, SIGTERM, a
+        full disk, an error), so that it never says "running" forever; best effort: a disk too
+        full for the report leaves the "running" one."""
+        from seeknav.io.atomic import write_json_atomic
+
+        if isinstance(exc, KeyboardInterrupt):
+            name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
+            report: dict[str, Any] = {"command": self.command, "status": "interrupted",
+                                      "interrupted": {"after_s": round(time.perf_counter() - self._started, 3),
+                                                      "signal": name, "done": {}}}
+        else:
+            report = {"command": self.command, "status": "failed",
+                      "error": " ".join(f"{type(exc).__name__}: {exc}".split())}
+        try:
+            write_json_atomic(self.report_path, report)  # type: ignore[arg-type]
+        except (OSError, ValueError):
+            pass
+
     def _on_signal(self, signum: int, frame: FrameType | None) -> None:
         if self.stop_requested:  # the second Ctrl-C: stop now
-            raise KeyboardInterrupt
+            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
         self.stop_requested = True
+        self.signal = signum
         self.requested_after_s = round(time.perf_counter() - self._started, 3)
 
     def request_stop(self) -> None:
@@ -134,7 +176,7 @@ class InterruptibleRun:
         if self.stop_requested:
             self.status = "interrupted"
             report["status"] = "interrupted"
-            report["interrupted"] = {"after_s": self.requested_after_s, "signal": "SIGINT",
+            report["interrupted"] = {"after_s": self.requested_after_s, "signal": signal.Signals(self.signal).name,
                                      "done": dict(done or {})}
         else:
             self.status = "completed"
@@ -144,6 +186,10 @@ class InterruptibleRun:
 
 
 def exit_status(report: dict[str, Any], code: int) -> int:
-    """The command's exit status: :data:`EXIT_INTERRUPTED` when ``report`` says the run was
-    interrupted (see :meth:`InterruptibleRun.finish`), else ``code``."""
-    return EXIT_INTERRUPTED if report.get("status") == "interrupted" else code
+    """The command's exit status: 128 + the signal when ``report`` says the run was interrupted
+    (:data:`EXIT_INTERRUPTED` for SIGINT, 143 for SIGTERM; see :meth:`InterruptibleRun.finish`),
+    else ``code``."""
+    if report.get("status") != "interrupted":
+        return code
+    name = (report.get("interrupted") or {}).get("signal", "SIGINT")
+    return 128 + int(getattr(signal, str(name), signal.SIGINT))
