@@ -127,7 +127,8 @@ def slam_memory(log_path: Path) -> dict:
 
 
 def mission_memory(minutes: float, *, seed: int = 1, explore_s: float = 600.0) -> dict:
-    from seeknav.cli.nav_trial import _drive, _make_localizer, _watch_slip
+    from seeknav.cli.nav_trial import _drive, _make_localizer
+    from seeknav.localization import watch_slip
     from seeknav.planning import Costmap, CostmapParams, FrontierExplorer, Navigator, NavigatorParams
     from seeknav.sim.scenario import load_scenario
     from seeknav.sim.simulator import Simulation
@@ -141,7 +142,7 @@ def mission_memory(minutes: float, *, seed: int = 1, explore_s: float = 600.0) -
         sim = Simulation(scenario, seed=seed)
         loc = _make_localizer("laser-odometry", scenario)
         explorer = FrontierExplorer(costmap=cm_params, planner="astar")
-        _watch_slip(explorer.navigator, loc)
+        watch_slip(explorer.navigator, loc)
         return sim, loc, explorer
 
     sim, loc, explorer = start()  # a short throwaway run compiles the numba kernels before the baseline
@@ -162,7 +163,7 @@ def mission_memory(minutes: float, *, seed: int = 1, explore_s: float = 600.0) -
     explore_end = sim.time
     nav = Navigator(Costmap(explorer.map, params=replace(cm_params, unknown="lethal")), planner="astar",
                     params=NavigatorParams(goal_tolerance=0.15))
-    _watch_slip(nav, loc)
+    watch_slip(nav, loc)
     goals = {"reached": 0, "off_track": 0}
     k = 0
     while sim.time < total - 1e-9:

@@ -172,8 +172,9 @@ def test_the_particle_filter_localizer_takes_a_wheel_slip_out_of_the_odometry_it
     """Against glass the wheels turn while the body stands: the particle filter's estimate follows
     the wheels between its filter steps, so the navigator's scan check (not the wheel-slip check)
     watches it, and on a stuck event the slip is taken out of the odometry the filter is given."""
-    from seeknav.cli.nav_trial import _make_localizer, _watch_slip
+    from seeknav.cli.nav_trial import _make_localizer
     from seeknav.geometry import Pose2
+    from seeknav.localization import watch_slip
     from seeknav.planning import Costmap, Navigator
     from seeknav.planning.navigator import ScanMotionCheck
     from seeknav.sim.scenario import load_scenario
@@ -188,15 +189,15 @@ def test_the_particle_filter_localizer_takes_a_wheel_slip_out_of_the_odometry_it
 
     loc = _make_localizer("slam", scenario, slam_method="gmapping", seed=0)
     nav = Navigator(Costmap(read_map(write_room_map(tmp_path))))
-    _watch_slip(nav, loc)
+    watch_slip(nav, loc)
     assert isinstance(nav.motion_check, ScanMotionCheck)
-    loc.observe(scan_at(start, 0.0), Pose2())
+    loc.update(scan_at(start, 0.0), Pose2())
     slipped = Pose2(0.3, 0.0, 0.0)  # the wheels say 30 cm; the body did not move
     assert math.dist(loc.pose(slipped).translation, (start @ slipped).translation) < 1e-9
     loc.stuck(start, slipped)
     assert math.dist(loc.pose(slipped).translation, start.translation) < 1e-9
     # then the robot really drives 50 cm: the filter step starts from where the robot stood
     moved = start @ Pose2(0.5, 0.0, 0.0)
-    loc.observe(scan_at(moved, 2.0), slipped @ Pose2(0.5, 0.0, 0.0))
+    loc.update(scan_at(moved, 2.0), slipped @ Pose2(0.5, 0.0, 0.0))
     assert loc.slam.steps[-1].scan_index == 1  # a filter step, not an odometry carry-over
     assert math.dist(loc.pose(slipped @ Pose2(0.5, 0.0, 0.0)).translation, moved.translation) < 0.05

@@ -109,3 +109,30 @@ def progress(total: float, description: str, *, enabled: bool | None = None) -> 
     ) as bar:
         task = bar.add_task(description, total=total)
         yield lambda completed: bar.update(task, completed=completed)
+
+
+def add_localization(parser: argparse.ArgumentParser, default: str, *, what: str = "") -> None:
+    """``--localization`` (:data:`seeknav.localization.LOCALIZATIONS`) and ``--slam-method``
+    (:data:`seeknav.localization.SLAM_METHODS`); read them back with :func:`slam_method_of`."""
+    from seeknav.localization import LOCALIZATIONS, SLAM_METHODS
+
+    parser.add_argument("--localization", choices=LOCALIZATIONS, default=default,
+                        help=f"how the robot knows where it is{what} (default: {default})")
+    parser.add_argument("--slam-method", choices=SLAM_METHODS, default=None,
+                        help="with --localization slam: pose-graph SLAM (graph, the default) or the particle "
+                             "filter (gmapping)")
+
+
+def slam_method_of(args: argparse.Namespace) -> str:
+    """The SLAM method of :func:`add_localization`'s options (``graph`` unless given).
+
+    Raises
+    ------
+    seeknav.errors.BadInput
+        ``--slam-method`` without ``--localization slam``.
+    """
+    from seeknav.errors import BadInput
+
+    if args.slam_method is not None and args.localization != "slam":
+        raise BadInput(f"needs --localization slam, got --localization {args.localization}", field="--slam-method")
+    return args.slam_method or "graph"

@@ -2,7 +2,8 @@
 
 The robot is trained on images of an object (--train IMG..., or by default the scenario's own
 target poster texture), explores the unknown world by frontier exploration on a grid mapped
-from its odometry poses, recognizes the object in its camera frames, confirms it over several
+from the poses of its localization (--localization: grid SLAM by default, pose-graph or with
+--slam-method gmapping the particle filter; laser-odometry; wheel odometry), recognizes the object in its camera frames, confirms it over several
 frames, locates it with the laser (range along the camera bearing) and by DLT triangulation
 from two or more views, plans to a stand-off pose in front of it (along the normal of its
 board, as the laser sees it), drives there and says what it does at every stage.
@@ -26,7 +27,8 @@ import time
 from pathlib import Path
 from typing import Any, Sequence
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (add_json, add_localization, add_out, add_seed, describe, ensure_out_dir, print_json,
+                                progress, slam_method_of)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="distance from the object's centre to the stand-off pose, m (default 0.40)")
     p.add_argument("--max-time", type=float, default=600.0, metavar="S",
                    help="simulated seconds at most (default 600)")
+    add_localization(p, "slam")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     p.set_defaults(run=run)
@@ -80,11 +83,14 @@ def run_find_object(
     echo=None,
     show_progress: bool | None = None,
     record: bool = True,
+    localization: str = "slam",
+    slam_method: str = "graph",
 ) -> dict[str, Any]:
     """Run the find-object mission in a scenario, write its outputs into ``out``; the report.
 
     ``train``: image files of the object (default: the scenario's target poster textures);
-    ``record=False`` skips the MCAP log.
+    ``record=False`` skips the MCAP log; ``localization`` and ``slam_method`` as
+    :func:`seeknav.localization.make_localizer` has them.
     """
     import cv2
     import numpy as np
@@ -136,7 +142,8 @@ def run_find_object(
     fox = FoxgloveMcapWriter(out / "run.mcap") if (record and foxglove_available()) else None
     robot = RobotRecorder(fox).tap(sim.robot)
     mission = FindObjectMission(robot, recognizer, extractor=create_method(method), speaker=speaker, config=config,
-                                rng=rng, initial_pose=scenario.robot.start)
+                                rng=rng, initial_pose=scenario.robot.start, localization=localization,
+                                slam_method=slam_method)
     dt = scenario.robot.laser.spec.scan_time
     started = time.perf_counter()
     spoken = 0
@@ -201,6 +208,7 @@ def run_find_object(
         "scenario": scenario.name,
         "seed": run_seed,
         "method": method,
+        "localization": mission.localizer.report(),
         "trained_on": [str(p) for p in train] if train else [f"{p.name} ({p.texture_name})" for p in targets],
         "success": mission.status == "succeeded",
         "status": mission.status,
@@ -283,9 +291,11 @@ def run(args: argparse.Namespace) -> int:
         config = FindObjectConfig(robot_radius=scenario.robot.radius, standoff=args.standoff)
     except ValueError as exc:
         raise BadInput(str(exc), field="--standoff") from None
+    slam_method = slam_method_of(args)
     echo = None if (args.json or args.quiet) else print
     report = run_find_object(args.scenario, Path(args.out), train=args.train, seed=args.seed, method=args.method,
-                             config=config, max_time=args.max_time, aloud=args.aloud, echo=echo)
+                             config=config, max_time=args.max_time, aloud=args.aloud, echo=echo,
+                             localization=args.localization, slam_method=slam_method)
     if args.json:
         print_json(report)
     else:

@@ -70,11 +70,11 @@ from typing import Any
 
 import numpy as np
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (add_json, add_localization, add_out, add_seed, describe, ensure_out_dir, print_json,
+                                progress, slam_method_of)
 from seeknav.cli.runs import InterruptibleRun, exit_status, stop_requested
 
-LOCALIZATIONS = ("odometry", "laser-odometry", "slam")
-SLAM_METHODS = ("graph", "gmapping")  # the names of ``seeknav slam --method``
+from seeknav.localization import watch_slip
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -86,11 +86,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_json(p)
     add_seed(p)
     p.add_argument("--trials", type=int, default=3, help="number of trials (default: 3)")
-    p.add_argument("--localization", choices=LOCALIZATIONS, default="odometry",
-                   help="how the robot knows where it is (default: odometry)")
-    p.add_argument("--slam-method", choices=SLAM_METHODS, default=None,
-                   help="with --localization slam: pose-graph SLAM (graph, the default) or the particle "
-                        "filter (gmapping)")
+    add_localization(p, "odometry")
     p.add_argument("--map", type=Path, default=None, metavar="YAML",
                    help="use this map_server map instead of exploring first")
     p.add_argument("--planner", default="astar", help="global planner: astar or dijkstra (default: astar)")
@@ -105,205 +101,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-# ------------------------------------------------------------------------------- localizers
-# A localizer turns the robot's sensors into ``map_T_base`` in the scenario's frame: ``observe``
-# takes each new scan with the wheel odometry read at it, ``pose`` gives the pose now from the
-# wheel odometry now (the wheel increment since the last scan is added to the last estimate),
-# ``stuck`` hears the navigator's laser motion check say the body is not moving.
-class _ScanLocalizer:
-    """Shared part of the laser localizers: ``map_T_base`` at the last scan, wheel increments since.
-
-    Subclasses implement ``_estimate(scan, odom_T_base) -> map_T_base`` at the scan. A stuck event
-    changes nothing: the scans, not the wheels, say whether the body moved (against glass the
-    wheels keep counting while the laser sees the room stand still).
-    """
-
-    name = "scan"
-    follows_wheels = False  # True where the estimate moves with the wheel odometry between scans
-
-    def __init__(self, start: Any) -> None:
-        self.start = start  # map_T_base at the start = map_T_odom (the wheel odometry starts at identity)
-        self._map_T_base: Any = None
-        self._odom_at_scan: Any = None
-        self.scans = 0
-
-    def observe(self, scan: Any, odom_T_base: Any) -> None:
-        self._map_T_base = self._estimate(scan, odom_T_base)
-        self._odom_at_scan = odom_T_base
-        self.scans += 1
-
-    def pose(self, odom_T_base: Any) -> Any:
-        if self._map_T_base is None:
-            return self.start @ odom_T_base
-        return self._map_T_base @ self._odom_at_scan.between(odom_T_base)
-
-    def stuck(self, then: Any, odom_T_base: Any) -> None:
-        """The laser already tells motion from wheel slip; nothing to reset."""
-
-    def wheel_odometry(self) -> Any:
-        """The wheel ``odom_T_base`` at the last scan (``None`` before the first)."""
-        return self._odom_at_scan
-
-    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-
-class _LaserOdometryLocalizer(_ScanLocalizer):
-    """PLICP scan-to-scan odometry (:class:`seeknav.laser.odometry.LaserOdometry`, Censi 2008),
-    the wheel increment as each match's initial guess, composed with the known start."""
-
-    name = "laser-odometry"
-
-    def __init__(self, start: Any, *, base_T_laser: Any) -> None:
-        super().__init__(start)
-        self.base_T_laser = base_T_laser
-        self.odometry: Any = None
-        self.failures = 0
-
-    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:
-        from seeknav.laser.odometry import LaserOdometry
-
-        if self.odometry is None:  # the laser odometry frame is the wheel odometry frame at the first scan
-            self.odometry = LaserOdometry(base_T_laser=self.base_T_laser, start=odom_T_base)
-        step = self.odometry.update(scan, odom_T_base)
-        self.failures = self.odometry.failures
-        return self.start @ step.odom_T_base
-
-
-class _SlamLocalizer(_ScanLocalizer):
-    """Grid SLAM from the start of the run, a :class:`~seeknav.slam.scan_slam.ScanSlam` chosen by
-    ``method`` (:data:`SLAM_METHODS`: :class:`seeknav.slam.graph_slam.GraphSlam` or
-    :class:`seeknav.slam.rbpf.RbpfSlam`, seeded with ``seed``). Its ``map`` frame is the odometry
-    frame at the first scan, so it is given ``start @ odom_T_base``: its map frame is the
-    scenario's."""
-
-    name = "slam"
-
-    def __init__(self, start: Any, *, base_T_laser: Any, method: str = "graph", seed: int = 0) -> None:
-        # seeknav slam's factory: the one place a method name becomes a SLAM
-        from seeknav.cli.slam import _make_slam
-
-        super().__init__(start)
-        self.method = method
-        self.slam = _make_slam(method, base_T_laser, seed=seed, loop_closure=True)
-
-    def _estimate(self, scan: Any, odom_T_base: Any) -> Any:
-        return self.slam.update(scan, self.start @ odom_T_base)
-
-
-class _ParticleSlamLocalizer(_SlamLocalizer):
-    """The particle filter (``gmapping``) as a localizer. It filters only every ``linear_update``
-    metres or ``angular_update`` radians of odometry; between its steps the estimate is the last
-    step's pose moved by the wheel odometry, so it moves while the wheels slip against glass. The
-    navigator's scan check then finds the robot stuck (as for ``odometry``), and the slip is taken
-    out of the odometry the filter is given (the translation since the robot got stuck, as
-    :class:`~seeknav.planning.drive.OdometryLocalizer` does): its next step starts where the robot
-    is, not where the wheels say."""
-
-    follows_wheels = True
-
-    def __init__(self, start: Any, *, base_T_laser: Any, seed: int = 0) -> None:
-        from seeknav.geometry import Pose2
-        from seeknav.planning.drive import OdometryLocalizer
-
-        super().__init__(start, base_T_laser=base_T_laser, method="gmapping", seed=seed)
-        self._wheels = OdometryLocalizer(Pose2.identity())  # wheel odometry without the slips
-
-    def observe(self, scan: Any, odom_T_base: Any) -> None:
-        super().observe(scan, self._wheels.pose(odom_T_base))
-
-    def pose(self, odom_T_base: Any) -> Any:
-        return super().pose(self._wheels.pose(odom_T_base))
-
-    def stuck(self, then: Any, odom_T_base: Any) -> None:
-        """Stuck since the estimate was ``then``: the wheels' translation since then did not happen."""
-        map_T_odom = self.pose(odom_T_base) @ self._wheels.pose(odom_T_base).inverse()
-        self._wheels.stuck(map_T_odom.inverse() @ then, odom_T_base)
-
-
-class _WheelSlipCheck:
-    """The navigator's stuck check for a laser localizer: the wheels turn, the body does not.
-
-    Takes the place of :class:`seeknav.planning.navigator.ScanMotionCheck` (same ``update`` /
-    ``reset``). That check compares the scans with a pose estimate that moved; a laser-based
-    estimate does not move while the robot presses against glass, so instead the wheel odometry
-    is compared with the estimate: when the wheels translated by at least ``min_motion`` metres
-    in ``window`` seconds while the estimate moved less than ``max_ratio`` of that, the robot is
-    stuck against something the laser does not see. The navigator then marks its costmap just
-    ahead of the pose it is given (on the side the wheels drove to) and recovers.
-
-    Parameters
-    ----------
-    localizer
-        A ``_ScanLocalizer`` (its wheel odometry at each scan).
-    window, min_motion, max_ratio
-        As described above.
-    """
-
-    def __init__(self, localizer: Any, *, window: float = 0.8, min_motion: float = 0.08,
-                 max_ratio: float = 0.25) -> None:
-        from collections import deque
-
-        self.localizer = localizer
-        self.window = window
-        self.min_motion = min_motion
-        self.max_ratio = max_ratio
-        self._buffer: Any = deque()
-
-    def reset(self) -> None:
-        self._buffer.clear()
-
-    def update(self, scan: Any, map_T_base: Any) -> tuple[float, Any] | None:
-        """Add a scan and the estimate at its time; ``(since, map_T_base_then)`` when stuck."""
-        from seeknav.geometry import Pose2
-
-        wheel = self.localizer.wheel_odometry()
-        if wheel is None:
-            return None
-        now = scan.stamp
-        self._buffer.append((now, wheel, map_T_base))
-        ref = None
-        while self._buffer and self._buffer[0][0] <= now - self.window + 1e-9:
-            ref = self._buffer.popleft()
-        if ref is None:
-            return None
-        self._buffer.appendleft(ref)
-        t0, ref_wheel, ref_pose = ref
-        moved = ref_wheel.between(wheel)
-        wheel_m = math.hypot(moved.x, moved.y)
-        if wheel_m < self.min_motion or ref_pose.distance_to(map_T_base) >= self.max_ratio * wheel_m:
-            return None
-        self._buffer.clear()
-        # the body stands where it is now; the pose a millimetre behind it along the wheels'
-        # motion tells the navigator which side the obstacle is on
-        return t0, map_T_base @ Pose2(-math.copysign(1e-3, moved.x), 0.0, 0.0)
-
-
-def _watch_slip(navigator: Any, localizer: Any) -> None:
-    """Give ``navigator`` the stuck check that suits ``localizer``: the wheel-slip check for a
-    laser localizer whose estimate stands still while the wheels slip; the navigator's own scan
-    check where the estimate moves with the wheels (odometry, and the particle filter between its
-    filter steps, which come only every ``linear_update`` metres of odometry)."""
-    if isinstance(localizer, _ScanLocalizer) and not localizer.follows_wheels:
-        navigator.motion_check = _WheelSlipCheck(localizer)
-
-
 def _make_localizer(kind: str, scenario: Any, *, slam_method: str = "graph", seed: int = 0) -> Any:
-    """The localizer named ``kind`` (one of :data:`LOCALIZATIONS`) for a fresh run of ``scenario``;
-    ``slam`` runs ``slam_method`` (one of :data:`SLAM_METHODS`) seeded with ``seed``."""
-    from seeknav.planning.drive import OdometryLocalizer
+    """The localizer named ``kind`` (:data:`~seeknav.localization.LOCALIZATIONS`) for a fresh run
+    of ``scenario``: from its start, with its laser mounting."""
+    from seeknav.localization import make_localizer
 
-    start = scenario.robot.start
-    if kind == "odometry":
-        return OdometryLocalizer(start)
-    mount = scenario.robot.laser.base_T_laser
-    if kind == "laser-odometry":
-        return _LaserOdometryLocalizer(start, base_T_laser=mount)
-    if kind == "slam":
-        if slam_method == "gmapping":
-            return _ParticleSlamLocalizer(start, base_T_laser=mount, seed=seed)
-        return _SlamLocalizer(start, base_T_laser=mount, method=slam_method, seed=seed)
-    raise ValueError(f"unknown localization {kind!r} (known: {', '.join(LOCALIZATIONS)})")
+    return make_localizer(kind, scenario.robot.start, base_T_laser=scenario.robot.laser.base_T_laser,
+                          slam_method=slam_method, seed=seed)
 
 
 # ------------------------------------------------------------------------------- the run loop
@@ -320,9 +124,7 @@ def _drive(sim: Any, behaviour: Any, navigator: Any, localizer: Any, *, until: f
             return "interrupted"
         od = robot.odometry()
         scan = robot.latest_scan()
-        if scan is not None:
-            localizer.observe(scan, od.odom_T_base)
-        pose = localizer.pose(od.odom_T_base)
+        pose = localizer.update(scan, od.odom_T_base)
         if poses is not None:
             poses.append((sim.time, pose))
         tick = behaviour.tick(now=sim.time, map_T_base=pose, scan=scan,
@@ -373,7 +175,7 @@ def explore(scenario: Any, *, seed: int, limit: float, costmap_params: Any, plan
     sim = Simulation(scenario, seed=seed)
     explorer = FrontierExplorer(costmap=costmap_params, planner=planner)
     loc = _make_localizer(localization, scenario, slam_method=slam_method, seed=seed)
-    _watch_slip(explorer.navigator, loc)
+    watch_slip(explorer.navigator, loc)
     with progress(limit, "exploring", enabled=show_progress) as update:
         status = _drive(sim, explorer, explorer.navigator, loc, until=limit, on_tick=lambda _t: update(sim.time))
     grid = explorer.map
@@ -418,7 +220,7 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
     loc = _make_localizer(localization, scenario, slam_method=slam_method, seed=seed)
     nav = Navigator(Costmap(grid, params=costmap_params), planner=planner,
                     params=NavigatorParams(goal_tolerance=0.15))
-    _watch_slip(nav, loc)
+    watch_slip(nav, loc)
     goals: list[dict[str, Any]] = []
     paths: list[np.ndarray] = []
     plans: list[tuple[float, np.ndarray]] = []  # every plan and replan, with the time it was made
@@ -498,24 +300,13 @@ def run_trial(scenario: Any, grid: Any, *, seed: int, costmap_params: Any, plann
 
 def _localizer_report(localizer: Any, sim: Any) -> dict[str, Any]:
     """How well ``localizer`` tracked the true pose over the run (evaluation only)."""
-    out: dict[str, Any] = {"method": localizer.name}
-    if isinstance(localizer, _ScanLocalizer):
-        out["scans"] = localizer.scans
-    if isinstance(localizer, _LaserOdometryLocalizer):
-        out["match_failures"] = localizer.failures
-    if isinstance(localizer, _SlamLocalizer):
-        out["slam_method"] = localizer.method
-        if localizer.method == "gmapping":
-            steps = localizer.slam.steps
-            out["particles"] = localizer.slam.options.particles
-            out["filter_steps"] = len(steps)
-            out["resamplings"] = sum(1 for s in steps if s.resampled)
-        else:
-            out["keyframes"] = localizer.slam.keyframe_count
-            out["loop_closures_accepted"] = sum(1 for c in localizer.slam.loop_closures if c.accepted)
+    from seeknav.localization.base import sigma_summary
+
+    out = localizer.report()
     final = localizer.pose(sim.robot.odometry().odom_T_base)
     true = sim.truth.pose()
     out["final_error_m"] = round(math.dist((final.x, final.y), (true.x, true.y)), 3)
+    out["final_sigma"] = sigma_summary(localizer.covariance)
     return out
 
 
@@ -687,9 +478,7 @@ def _run(args: argparse.Namespace, interruptible: InterruptibleRun) -> int:
         value = getattr(args, name)
         if not (value > 0 and math.isfinite(value)):
             raise BadInput(f"must be a positive number, got {value}", field="--" + name.replace("_", "-"))
-    if args.slam_method is not None and args.localization != "slam":
-        raise BadInput(f"needs --localization slam, got --localization {args.localization}", field="--slam-method")
-    slam_method = args.slam_method or "graph"
+    slam_method = slam_method_of(args)
     # the localization as the report and the table name it: "slam (gmapping)" for the particle filter
     label = args.localization if args.localization != "slam" or slam_method == "graph" else f"slam ({slam_method})"
     scenario = load_scenario(args.scenario)

@@ -74,21 +74,15 @@ def _peak_memory_mb() -> float:
 
 
 def _make_slam(method: str, base_T_laser, *, seed: int, loop_closure: bool):
-    import numpy as np
-
+    """:func:`seeknav.localization.make_scan_slam`, with a missing compiled part as a usage error."""
     from seeknav.errors import BadInput
+    from seeknav.localization.slam import make_scan_slam
 
-    rng = np.random.default_rng(seed)
-    if method == "graph":
-        from seeknav.slam.graph_slam import GraphSlam, GraphSlamOptions
-
-        return GraphSlam(base_T_laser, options=GraphSlamOptions(loop_closure=loop_closure), rng=rng)
     try:
-        from seeknav.slam.rbpf import RbpfSlam
+        return make_scan_slam(method, base_T_laser, seed=seed, loop_closure=loop_closure)
     except ImportError as exc:
-        raise BadInput(f"the gmapping method is not available in this installation ({exc})",
+        raise BadInput(f"the {method} method is not available in this installation ({exc})",
                        field="--method") from None
-    return RbpfSlam(base_T_laser, rng=rng)
 
 
 def _write_run_outputs(out: Path, records: list[Any], stamps: list[float], trajectory: list[Any],

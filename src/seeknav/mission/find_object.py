@@ -47,7 +47,7 @@ from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.mission.speech import TextSpeaker
 from seeknav.planning import INSCRIBED, Costmap, CostmapParams, ExplorationParams, FrontierExplorer, Navigator
 from seeknav.planning import NavigatorParams
-from seeknav.planning.drive import OdometryLocalizer
+from seeknav.localization import make_localizer, watch_slip
 from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
@@ -431,6 +431,10 @@ class FindObjectMission(TracedMission):
     initial_pose
         The robot's starting ``map_T_base`` if it is known; by default the map frame is where
         the robot starts.
+    localization, slam_method
+        How the robot knows where it is (:func:`seeknav.localization.make_localizer`): grid SLAM
+        (``slam``, pose-graph by default, as the wheeled robot it stands for maps and localizes
+        with its laser), ``laser-odometry`` or wheel ``odometry``.
 
     Attributes
     ----------
@@ -461,6 +465,8 @@ class FindObjectMission(TracedMission):
         config: FindObjectConfig | None = None,
         rng: np.random.Generator,
         initial_pose: Pose2 = Pose2(),
+        localization: str = "slam",
+        slam_method: str = "graph",
     ) -> None:
         if robot.camera is None:
             raise SeeknavError("the find-object mission needs a robot with a camera")
@@ -470,9 +476,12 @@ class FindObjectMission(TracedMission):
         self.speaker = speaker or TextSpeaker()
         self.config = cfg = config or FindObjectConfig()
         self.rng = rng
-        self.localizer = OdometryLocalizer(initial_pose @ robot.odometry().odom_T_base.inverse())
+        self.localizer = make_localizer(localization, initial_pose @ robot.odometry().odom_T_base.inverse(),
+                                        base_T_laser=robot.base_T_laser, slam_method=slam_method,
+                                        seed=int(rng.integers(2**31)))
         self.explorer = FrontierExplorer(resolution=cfg.map_resolution, costmap=cfg.costmap,
                                          params=cfg.exploration)
+        watch_slip(self.explorer.navigator, self.localizer)
         self.navigator: Navigator | None = None
         self.status: Status = "running"
         self.state = "start"
@@ -520,12 +529,13 @@ class FindObjectMission(TracedMission):
 
     def _sense(self) -> tuple[LaserScan | None, CameraFrame | None, float]:
         od = self.robot.odometry()
-        pose = self.localizer.pose(od.odom_T_base)
+        scan = self.robot.latest_scan()
+        pose = self.localizer.update(scan, od.odom_T_base)
         self._path_length += math.hypot(pose.x - self._pose.x, pose.y - self._pose.y)
         self._pose = pose
         self._odom = od
         self.poses.append((self.robot.now(), pose))
-        return self.robot.latest_scan(), self.robot.latest_image(), od.v
+        return scan, self.robot.latest_image(), od.v
 
     # ------------------------------------------------------------------ helpers
     def _finish(self, status: Status, key: str, reason: str | None = None) -> None:
@@ -575,7 +585,7 @@ class FindObjectMission(TracedMission):
         tick = behaviour.tick(**self._scan_input(scan))
         if len(nav.stuck_events) > seen:
             self.localizer.stuck(nav.stuck_events[-1].map_T_base_then, self._odom.odom_T_base)
-            self._log("stuck", "position reset to where the laser stopped changing")
+            self._log("stuck", "the wheels turned while the body stood: marked as an obstacle")
         if tick.status in ("running",):
             self.robot.command_velocity(tick.command.v, tick.command.w)
         else:
@@ -687,6 +697,7 @@ class FindObjectMission(TracedMission):
                              f"{len(agreeing)} fixes")
         self.navigator = Navigator(Costmap(self.map, params=cfg.costmap), planner=self.explorer.navigator.planner,
                                    params=NavigatorParams(goal_tolerance=cfg.goal_tolerance))
+        watch_slip(self.navigator, self.localizer)
         self._candidates = self._standoffs()
         self._say("going")
         self._next_goal()

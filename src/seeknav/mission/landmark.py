@@ -36,6 +36,7 @@ from seeknav.errors import SeeknavError
 from seeknav.geometry import Pose2, wrap_angle
 from seeknav.laser.linemap import LineMap
 from seeknav.laser.lines import extract_lines
+from seeknav.localization import LOCALIZATIONS, make_localizer
 from seeknav.mission.speech import TextSpeaker
 from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot
@@ -189,7 +190,14 @@ class LandmarkMissionConfig:
         landmark from (0: give up at once, as the paper does).
     walk_drift_deg_per_m
         The walk's systematic heading drift as a calibration measured it (degrees per metre,
-        counter-clockwise positive); the motion model of EKF-SLAM expects it.
+        counter-clockwise positive); the motion model of EKF-SLAM expects it when the motion
+        comes from the walk's odometry (``localization="odometry"``).
+    localization
+        Where the motion that EKF-SLAM predicts with comes from
+        (:data:`seeknav.localization.LOCALIZATIONS`): ``laser-odometry`` (PLICP scan matching
+        with the walk odometry as each match's guess: the scans see the walk's real turns, so
+        the heading does not drift), ``slam`` (the increments of pose-graph SLAM) or the walk's
+        own ``odometry`` (the drift left to the calibration).
     controller
         Gains and orders of the fractional-order PI^lambda D^mu heading controller.
     """
@@ -213,6 +221,7 @@ class LandmarkMissionConfig:
     moved_distance: float = 0.4
     max_relocations: int = 2
     walk_drift_deg_per_m: float = 0.0
+    localization: str = "laser-odometry"
     controller: Mapping[str, float] = field(
         default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
     )
@@ -230,6 +239,21 @@ class LandmarkMissionConfig:
             raise ValueError("scan_max_age and sensor_timeout must be > 0")
         if self.max_relocations < 0:
             raise ValueError(f"max_relocations must be >= 0, got {self.max_relocations}")
+        if self.localization not in LOCALIZATIONS:
+            raise ValueError(f"localization must be one of {', '.join(LOCALIZATIONS)}, got {self.localization!r}")
+
+    @property
+    def ekf_drift_per_m(self) -> float:
+        """The heading drift (rad/m) that EKF-SLAM's walk model adds: the calibrated one when the
+        motion is the walk's odometry, none when the laser measured it."""
+        return math.radians(self.walk_drift_deg_per_m) if self.localization == "odometry" else 0.0
+
+    def motion_model(self) -> WalkMotionModel:
+        """EKF-SLAM's motion model for this localization: the walk's step errors for walk
+        odometry, a scan match's (a few millimetres and 0.2 degrees a step) for the laser."""
+        if self.localization == "odometry":
+            return WalkMotionModel(heading_drift_per_m=self.ekf_drift_per_m)
+        return WalkMotionModel(step_sigma=(0.001, 0.001, math.radians(0.2)), walk_sigma=(0.002, 0.002))
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -331,8 +355,12 @@ class LandmarkMission(TracedMission):
             raise ValueError("the mission needs a feature extractor, or a look function that recognizes for it")
         self._look: Look = look if look is not None else self._look_here
         if slam is None:
-            motion = WalkMotionModel(heading_drift_per_m=math.radians(self.config.walk_drift_deg_per_m))
-            slam = EkfSlam(motion, initial_pose=initial_pose, new_landmarks="labelled")
+            slam = EkfSlam(self.config.motion_model(), initial_pose=initial_pose, new_landmarks="labelled")
+        # the motion EKF-SLAM predicts with: the increments of this localizer's estimate
+        self.localizer = make_localizer(self.config.localization,
+                                        initial_pose @ robot.odometry().odom_T_base.inverse(),
+                                        base_T_laser=robot.base_T_laser)
+        self._moved_to: Pose2 | None = None
         self.ekf = slam
         self.line_map = LineMap()
         self.trace: list[TraceEvent] = []
@@ -344,7 +372,6 @@ class LandmarkMission(TracedMission):
         self.state = "start"
         self.target: str | None = None
         self._landmark_ids: dict[str, int] = {}
-        self._odom: Pose2 | None = None
         self._path_length = 0.0
         self._scan: LaserScan | None = None
         self._searched = 0.0  # radians turned since the last sighting
@@ -380,26 +407,28 @@ class LandmarkMission(TracedMission):
 
     def _sense(self) -> tuple[LaserScan | None, CameraFrame | None]:
         odom = self.robot.odometry().odom_T_base
-        if self._odom is not None:
-            step = self._odom.between(odom)
-            if step.x or step.y or step.theta:
-                walked = math.hypot(step.x, step.y)
-                # odometry reports the walk as planned: the calibrated drift is in the model
-                self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
-                self._path_length += walked
-                self._walked_since_map += walked
-                if self._turn_start is not None:
-                    self._searched += abs(step.theta) if step.theta < 0 else 0.0
-        self._odom = odom
-        self.poses.append((self.robot.now(), self.ekf.pose, self.ekf.pose_covariance))
         now = self.robot.now()
         scan = self.robot.latest_scan()
         if scan is not None:
             # isolated returns (spurious echoes) read as invalid: no corridor, landmark fix or
             # map line is built on one beam
             isolated = scan.valid_mask() & ~confirmed_returns(scan)
-            self._scan = scan.with_ranges(np.where(isolated, np.nan, scan.ranges)) if isolated.any() else scan
+            scan = self._scan = scan.with_ranges(np.where(isolated, np.nan, scan.ranges)) if isolated.any() else scan
             self._last_scan_time = now
+        moved_to = self.localizer.update(scan, odom)
+        if self._moved_to is not None:
+            step = self._moved_to.between(moved_to)
+            if step.x or step.y or step.theta:
+                walked = math.hypot(step.x, step.y)
+                # walk odometry reports the walk as planned (the calibrated drift is in the
+                # model); the laser measures the walk as it was
+                self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
+                self._path_length += walked
+                self._walked_since_map += walked
+                if self._turn_start is not None:
+                    self._searched += abs(step.theta) if step.theta < 0 else 0.0
+        self._moved_to = moved_to
+        self.poses.append((now, self.ekf.pose, self.ekf.pose_covariance))
         frame = self.robot.latest_image()
         if frame is not None:
             if frame_is_informative(frame.image):
