@@ -70,10 +70,11 @@ robot:
     assert mission.status == "failed"
     assert said[-1] == LINES["none_found"]
     turns = said.count(LINES["no_object"])
-    assert turns == math.floor(360 / 40) - 1  # the ninth look completes the full turn
-    # eight right turns of 40 degrees, in place: it ends facing 320 degrees clockwise of its start
-    assert math.degrees(sim.truth.pose().theta) == pytest.approx(40.0, abs=10.0)
+    assert turns == 360 // 40  # nine right turns of 40 degrees: the full 360, not 8 x 40 = 320
+    # in place, and back at the heading it started with
+    assert abs(math.degrees(math.remainder(sim.truth.pose().theta, math.tau))) < 10.0
     assert sim.truth.pose().distance_to(sim.scenario.robot.start) < 0.05
+    assert mission.reason.startswith("nothing recognized in a full turn")
 
 
 def test_the_mission_module_never_touches_the_simulator():

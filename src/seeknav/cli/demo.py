@@ -29,7 +29,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from seeknav.cli.common import add_json, add_out, add_seed, describe, ensure_out_dir, print_json, progress
+from seeknav.cli.common import (add_json, add_localization, add_out, add_seed, describe, ensure_out_dir, print_json,
+                                progress, slam_method_of)
 from seeknav.cli.runs import InterruptibleRun, exit_status
 
 
@@ -46,6 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--min-score", type=int, default=5, help="matches that make a landmark recognized, N (default 5)")
     p.add_argument("--forward-landmarks", type=int, default=2, help="forward landmarks before going back, T2 (default 2)")
     p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    add_localization(p, "laser-odometry", what=" (the motion EKF-SLAM predicts with)")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     add_json(p)
@@ -140,8 +142,7 @@ def run_landmark_mission(
         if mission.status == "running" and run.stop_requested:
             mission.trace.append(TraceEvent(sim.time, mission.state, "interrupted", "SIGINT"))
         elif mission.status == "running":
-            mission.status = "failed"
-            mission.trace.append(TraceEvent(sim.time, mission.state, "timeout", f"{max_time:g} s"))
+            mission.abort(f"time limit {max_time:g} s")
 
         # ---------------------------------------------------------------- report and pictures
         world = sim.world  # where the landmarks are now (a fault may have moved one)
@@ -184,7 +185,9 @@ def run_landmark_mission(
             "method": method,
             "success": mission.status == "succeeded",
             "status": mission.status,
+            "reason": mission.reason,
             "mission_state": mission.state,
+            "arrivals": mission.arrivals,
             "landmarks": found,
             "visited": list(mission.visited),
             "spoken": [u.as_dict() for u in speaker.log],
@@ -204,6 +207,7 @@ def run_landmark_mission(
         }
         if mission.status == "running":  # interrupted: the mission neither succeeded nor failed
             del report["status"]
+            report["reason"] = "interrupted"
         run.finish(report, done={"simulated_s": report["simulated_s"], "visited": report["visited"],
                                  "mission_state": mission.state, "trace_events": len(mission.trace)})
         write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
@@ -241,7 +245,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     config = LandmarkMissionConfig(turn_deg=args.turn_deg, safe_distance=args.safe_distance,
                                    min_score=args.min_score, forward_landmarks=args.forward_landmarks,
-                                   walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m)
+                                   walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m,
+                                   localization=args.localization, slam_method=slam_method_of(args))
     echo = None if (args.json or args.quiet) else print
     report = run_landmark_mission(args.scenario, Path(args.out), seed=args.seed, method=args.method, config=config,
                                   max_time=args.max_time, aloud=args.aloud, echo=echo)

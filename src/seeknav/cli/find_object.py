@@ -143,7 +143,7 @@ def run_find_object(
     robot = RobotRecorder(fox).tap(sim.robot)
     mission = FindObjectMission(robot, recognizer, extractor=create_method(method), speaker=speaker, config=config,
                                 rng=rng, initial_pose=scenario.robot.start, localization=localization,
-                                slam_method=slam_method)
+                                slam_method=slam_method, object_width=target.width)
     dt = scenario.robot.laser.spec.scan_time
     started = time.perf_counter()
     spoken = 0
@@ -213,6 +213,7 @@ def run_find_object(
         "success": mission.status == "succeeded",
         "status": mission.status,
         "reason": mission.reason,
+        "arrival": found["arrival"],
         "object": target.name,
         "estimated": estimated,
         "true": _round(true_xy),

@@ -52,7 +52,7 @@ from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.errors import DegenerateGeometry, TargetNotLocalized
-from seeknav.slam.target import LocatedTarget, locate_target
+from seeknav.slam.target import LocatedTarget, locate_target, verify_board
 from seeknav.slam.triangulation import Triangulation, triangulate_dlt
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
@@ -79,6 +79,8 @@ LINES = {
     "arrived": "Arrived.",
     "not_found": "Object not found.",
     "unreachable": "I cannot reach the object.",
+    "not_verified": "I cannot confirm the object.",
+    "timeout": "Time is up, stopping.",
 }
 """What the robot says at each stage."""
 
@@ -105,8 +107,9 @@ class FindObjectConfig:
         Seconds of looking, once facing the object, before an unconfirmed sighting is given up
         and the exploration goes on.
     reject_cooldown
-        After giving up a sighting, recognitions within ``2 * agree_radius`` of it are ignored
-        for this many seconds.
+        After giving up a sighting, recognitions within ``2 * agree_radius`` of it do not stop
+        the exploration again for this many seconds; they are kept, and confirm the object
+        when ``confirm_count`` of them agree.
     face_tolerance, face_turn_rate
         Heading error (rad) that counts as facing the object, and the turn-rate bound (rad/s).
     standoff
@@ -122,6 +125,12 @@ class FindObjectConfig:
         the board ahead (beams within ``creep_half_angle`` of the heading) is ``standoff``
         within ``creep_tolerance`` metres, at most ``creep_speed`` m/s, for at most
         ``creep_timeout`` seconds.
+    arrival_tolerance, arrival_tries
+        At the stand-off pose the robot recognizes the object again and measures its distance
+        to the board with the laser (a verified fix); it has arrived when that is ``standoff``
+        within ``arrival_tolerance`` metres. Otherwise it closes the difference (or backs off a
+        little when it cannot see the object) and measures again, ``arrival_tries`` times at
+        most; then it says it cannot confirm the object and stops.
     retarget_distance
         A refined estimate that moves the stand-off pose by more than this (m) resets the goal.
     min_parallax
@@ -155,6 +164,8 @@ class FindObjectConfig:
     creep_tolerance: float = 0.02
     creep_speed: float = 0.1
     creep_timeout: float = 6.0
+    arrival_tolerance: float = 0.10
+    arrival_tries: int = 4
     retarget_distance: float = 0.12
     min_parallax: float = math.radians(2.0)
     max_triangulation_views: int = 8
@@ -431,6 +442,9 @@ class FindObjectMission(TracedMission):
     initial_pose
         The robot's starting ``map_T_base`` if it is known; by default the map frame is where
         the robot starts.
+    object_width
+        The width of the object's board, metres, when known: a laser fix must then subtend the
+        width the outline has (:func:`~seeknav.slam.target.verify_board`).
     localization, slam_method
         How the robot knows where it is (:func:`seeknav.localization.make_localizer`): grid SLAM
         (``slam``, pose-graph by default, as the wheeled robot it stands for maps and localizes
@@ -440,7 +454,7 @@ class FindObjectMission(TracedMission):
     ----------
     status, state
         ``running``/``succeeded``/``failed``, and the state of the state machine
-        (``start``, ``exploring``, ``facing``, ``confirming``, ``approaching``, ``arriving``,
+        (``start``, ``exploring``, ``facing``, ``confirming``, ``approaching``, ``arriving``, ``verifying``,
         ``done``).
     trace
         One :class:`~seeknav.mission.trace.TraceEvent` per state change, recognition and
@@ -467,6 +481,7 @@ class FindObjectMission(TracedMission):
         initial_pose: Pose2 = Pose2(),
         localization: str = "slam",
         slam_method: str = "graph",
+        object_width: float | None = None,
     ) -> None:
         if robot.camera is None:
             raise SeeknavError("the find-object mission needs a robot with a camera")
@@ -476,6 +491,11 @@ class FindObjectMission(TracedMission):
         self.speaker = speaker or TextSpeaker()
         self.config = cfg = config or FindObjectConfig()
         self.rng = rng
+        self.object_width = object_width
+        self.arrival: dict | None = None
+        self._verify_tries = 0
+        self._verify_frames = 0
+        self._backing_until: float | None = None
         self.localizer = make_localizer(localization, initial_pose @ robot.odometry().odom_T_base.inverse(),
                                         base_T_laser=robot.base_T_laser, slam_method=slam_method,
                                         seed=int(rng.integers(2**31)))
@@ -563,6 +583,11 @@ class FindObjectMission(TracedMission):
             return None
         if located.observation.range > cfg.max_range:
             return None
+        check = verify_board(located, frame.camera, scan, base_T_laser=self.robot.base_T_laser,
+                             width=self.object_width)
+        if not check.ok:
+            self._log("fix-rejected", f"{check.reason}: {check.detail}")
+            return None
         pose = self._pose
         ends, _ = scan.points_with_mask()
         board = (pose @ self.robot.base_T_laser).transform_points(ends[located.beams])
@@ -621,13 +646,11 @@ class FindObjectMission(TracedMission):
         return self.status
 
     def abort(self, reason: str) -> None:
-        """End a running mission now (the caller's time limit): failed, with ``reason``."""
+        """End a running mission now (the caller's time limit): failed, with ``reason``, and
+        the robot says so."""
         if self.status == "running":
-            self.robot.stop()
-            self.reason = reason
             self._log("abort", reason)
-            self.status = "failed"
-            self._enter("done")
+            self._finish("failed", "timeout", reason)
 
     def _tick_start(self, scan, frame) -> None:
         self._say("exploring")
@@ -639,15 +662,28 @@ class FindObjectMission(TracedMission):
         if frame is not None and now - self._last_look >= self.config.recognition_period - 1e-9:
             self._last_look = now
             s = self._look(frame, scan)
-            if s is not None and not self._is_rejected(s.position, now):
+            if s is not None:
                 self._integrate(scan)
-                self.robot.stop()
-                self._aim = s.position
-                self._enter("facing")
-                return
+                agreeing = self._agreeing(self.sightings, now)
+                if agreeing is not None:  # consistent sightings while exploring confirm it too
+                    self.robot.stop()
+                    self._on_confirmed(agreeing)
+                    return
+                if not self._is_rejected(s.position, now):
+                    self.robot.stop()
+                    self._aim = s.position
+                    self._enter("facing")
+                    return
         tick = self._drive(self.explorer, scan)
         if tick.status == "done":
             self._finish("failed", "not_found", "explored without finding the object")
+
+    def _agreeing(self, sightings: Sequence[ObjectSighting], now: float) -> list[ObjectSighting] | None:
+        """The recent sightings that confirm the object (:func:`confirm_sightings`), or ``None``."""
+        cfg = self.config
+        ok = confirm_sightings([x.stamp for x in sightings], [x.position for x in sightings], now=now,
+                               count=cfg.confirm_count, window=cfg.confirm_window, radius=cfg.agree_radius)
+        return None if ok is None else [sightings[i] for i in ok]
 
     def _is_rejected(self, xy: NDArray[np.float64], now: float) -> bool:
         r = 2.0 * self.config.agree_radius
@@ -670,11 +706,9 @@ class FindObjectMission(TracedMission):
         if frame is not None:
             s = self._look(frame, scan)
             if s is not None:
-                recent = [x for x in self.sightings if x.stamp >= self._look_start - 1e-9]
-                ok = confirm_sightings([x.stamp for x in recent], [x.position for x in recent], now=now,
-                                       count=cfg.confirm_count, window=cfg.confirm_window, radius=cfg.agree_radius)
-                if ok is not None:
-                    self._on_confirmed([recent[i] for i in ok])
+                agreeing = self._agreeing(self.sightings, now)
+                if agreeing is not None:
+                    self._on_confirmed(agreeing)
                     return
         if now - self._look_start > cfg.confirm_timeout:
             self._rejected.append((now, self._aim))
@@ -776,14 +810,67 @@ class FindObjectMission(TracedMission):
         ahead = range_ahead(scan, base_T_laser=self.robot.base_T_laser, half_angle=cfg.creep_half_angle)
         now = self.robot.now()
         if ahead is None or now - self._creep_start > cfg.creep_timeout:
-            self._finish("succeeded", "arrived")
+            self._begin_verify()
             return
         error = ahead - cfg.standoff
         if abs(error) <= cfg.creep_tolerance or (error > 0 and ahead < cfg.robot_radius + cfg.clearance):
-            self._finish("succeeded", "arrived")
+            self._begin_verify()
             return
         v = float(np.clip(0.8 * error, -cfg.creep_speed, cfg.creep_speed))
         self.robot.command_velocity(math.copysign(max(abs(v), 0.03), v), 0.0)
+
+    def _begin_verify(self) -> None:
+        self.robot.stop()
+        self._verify_frames = 0
+        self._enter("verifying")
+
+    def _tick_verifying(self, scan, frame) -> None:
+        """At the stand-off pose: recognize the object again and measure the distance to its
+        board with the laser (a verified fix); arrived when that is the stand-off distance."""
+        cfg = self.config
+        self._integrate(scan)
+        if self._backing_until is not None:  # backing off to see more of the object
+            if self.robot.now() < self._backing_until:
+                self.robot.command_velocity(-0.05, 0.0)
+                return
+            self.robot.stop()
+            self._backing_until = None
+            self._verify_frames = 0
+        if frame is None:
+            return
+        self._verify_frames += 1
+        if self._verify_frames < 2:  # let the image settle
+            return
+        s = self._look(frame, scan)
+        if s is None and self._verify_frames < 6:
+            return  # a few frames to recognize it in
+        self._verify_tries += 1
+        if s is None:
+            if self._verify_tries >= cfg.arrival_tries:
+                self._finish("failed", "not_verified", "at the stand-off pose the object is not recognized with a "
+                                                       "verified laser fix")
+                return
+            self._log("verify", "the object is not seen from here; backing off to look again")
+            self._backing_until = self.robot.now() + 2.0
+            return
+        measured = s.located.observation.range
+        off = float(np.linalg.norm(s.position - self.estimate)) if self.estimate is not None else 0.0
+        error = measured - cfg.standoff
+        if abs(error) <= cfg.arrival_tolerance:
+            self.arrival = {"laser_distance_m": round(measured, 3), "from_estimate_m": round(off, 3),
+                            "inliers": int(s.detection.inliers)}
+            self._log("arrival-verified", f"the object is recognized {measured:.2f} m away by the laser")
+            self._finish("succeeded", "arrived", f"arrived: the object recognized again, its board {measured:.2f} m "
+                                                 f"away by the laser")
+            return
+        if self._verify_tries >= cfg.arrival_tries:
+            self._finish("failed", "not_verified", f"the laser puts the object's board {measured:.2f} m away, not "
+                                                   f"{cfg.standoff:.2f}")
+            return
+        self._log("verify", f"the laser puts the object's board {measured:.2f} m away: closing {error:+.2f} m")
+        self.estimate = s.position
+        self._creep_start = None
+        self._enter("arriving")
 
     # ------------------------------------------------------------------ results
     def triangulation(self) -> Triangulation | None:
@@ -804,6 +891,7 @@ class FindObjectMission(TracedMission):
         out: dict = {
             "status": self.status,
             "reason": self.reason,
+            "arrival": self.arrival,
             "laser_estimate": None if self.estimate is None else r4(self.estimate),
             "triangulated_estimate": None if tri is None else r4(tri.point),
             "triangulation": None if tri is None else {

@@ -43,7 +43,7 @@ from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, WalkMotionModel
 from seeknav.slam.errors import TargetNotLocalized
-from seeknav.slam.target import locate_target
+from seeknav.slam.target import locate_target, verify_board
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
@@ -65,9 +65,11 @@ LINES = {
     "none_found": "No object found, experiment ends, thanks.",
     "sensor_failed": "Sensor failed, experiment ends.",
     "look_again": "Object lost, going back to look again.",
+    "not_verified": "Cannot confirm the object, experiment ends.",
+    "timeout": "Time is up, experiment ends.",
 }
-"""What the robot says, as the paper's experiment has it (``sensor_failed`` and ``look_again``
-are seeknav's)."""
+"""What the robot says, as the paper's experiment has it (``sensor_failed``, ``look_again``,
+``not_verified`` and ``timeout`` are seeknav's)."""
 
 
 def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: float = 0.9,
@@ -180,9 +182,20 @@ class LandmarkMissionConfig:
         Seconds without an informative camera frame, or without a laser scan, after which the
         mission stops (``"sensor_failed"``) instead of waiting on.
     moved_distance
-        A recognized landmark located this far (metres) from its estimate, outside the EKF's
-        gate, when its previous observation was inside the gate, was moved (a jump, not the
-        pose's slow drift): its estimate is retired and the landmark mapped again where it is.
+        A recognized landmark located by a verified fix this far (metres) from its estimate,
+        outside the EKF's gate, when its previous observation was inside the gate (a jump, not
+        the pose's slow drift), and located there again by the next verified fix (within half
+        this distance), was moved: its estimate is retired and it is mapped again where it is.
+    arrival_tolerance, arrival_tries
+        At the safe distance by the estimate the robot stops, recognizes the landmark again and
+        measures its distance to the board with the laser (a verified fix); it has arrived
+        when that is ``safe_distance`` within ``arrival_tolerance`` metres. Otherwise it walks
+        the difference (or backs off a little when it cannot see the landmark) and measures
+        again, ``arrival_tries`` times at most; then it says it cannot confirm and stops.
+    sidestep, max_rejections
+        A recognized landmark whose laser fix is rejected (something stands in front of the
+        board, or the laser passes it) is looked at again after a side step of ``sidestep``
+        metres to a free side, ``max_rejections`` times; then the search turns on.
     max_relocations
         Times the robot may walk back to look again: when it lost the landmark it was walking to
         and a full search turn finds nothing, it walks back along the way it came (that way was
@@ -198,6 +211,8 @@ class LandmarkMissionConfig:
         with the walk odometry as each match's guess: the scans see the walk's real turns, so
         the heading does not drift), ``slam`` (the increments of pose-graph SLAM) or the walk's
         own ``odometry`` (the drift left to the calibration).
+    slam_method
+        With ``localization="slam"``: :data:`seeknav.localization.SLAM_METHODS`.
     controller
         Gains and orders of the fractional-order PI^lambda D^mu heading controller.
     """
@@ -220,8 +235,13 @@ class LandmarkMissionConfig:
     sensor_timeout: float = 5.0
     moved_distance: float = 0.4
     max_relocations: int = 2
+    arrival_tolerance: float = 0.10
+    arrival_tries: int = 4
+    sidestep: float = 0.4
+    max_rejections: int = 2
     walk_drift_deg_per_m: float = 0.0
     localization: str = "laser-odometry"
+    slam_method: str = "graph"
     controller: Mapping[str, float] = field(
         default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
     )
@@ -239,6 +259,8 @@ class LandmarkMissionConfig:
             raise ValueError("scan_max_age and sensor_timeout must be > 0")
         if self.max_relocations < 0:
             raise ValueError(f"max_relocations must be >= 0, got {self.max_relocations}")
+        if not (self.arrival_tolerance > 0 and self.arrival_tries >= 1 and self.max_rejections >= 0):
+            raise ValueError("need arrival_tolerance > 0, arrival_tries >= 1 and max_rejections >= 0")
         if self.localization not in LOCALIZATIONS:
             raise ValueError(f"localization must be one of {', '.join(LOCALIZATIONS)}, got {self.localization!r}")
 
@@ -264,19 +286,23 @@ class Landmark:
     name: str
     role: Role
     recognizer: FeatureRecognizer | None = None
+    width: float | None = None
+    """The board's width, metres, when known: a laser fix must then subtend the width the
+    outline has (:func:`~seeknav.slam.target.verify_board`)."""
 
 
 def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator, min_score: int) -> list[Landmark]:
     """One recognizer per forward and back landmark, each trained on its poster's one image.
 
-    ``posters`` are anything with ``name``, ``role`` and ``texture`` (a scenario's posters);
-    the models are trained in order from ``rng``, so a run with the same seed repeats.
+    ``posters`` are anything with ``name``, ``role`` and ``texture`` (a scenario's posters),
+    and a ``width`` (metres) where the board's width is known; the models are trained in order from ``rng``, so a run with the same seed repeats.
     """
     from seeknav.vision.recognition import train_object_model
 
     return [
         Landmark(p.name, p.role, FeatureRecognizer(train_object_model([p.texture], method=method, rng=rng,
-                                                                      name=p.name), min_score=min_score))
+                                                                      name=p.name), min_score=min_score),
+                 width=getattr(p, "width", None))
         for p in posters if p.role in ("forward", "back")
     ]
 
@@ -359,7 +385,7 @@ class LandmarkMission(TracedMission):
         # the motion EKF-SLAM predicts with: the increments of this localizer's estimate
         self.localizer = make_localizer(self.config.localization,
                                         initial_pose @ robot.odometry().odom_T_base.inverse(),
-                                        base_T_laser=robot.base_T_laser)
+                                        base_T_laser=robot.base_T_laser, slam_method=self.config.slam_method)
         self._moved_to: Pose2 | None = None
         self.ekf = slam
         self.line_map = LineMap()
@@ -386,8 +412,16 @@ class LandmarkMission(TracedMission):
         self._seen_from: dict[str, int] = {}  # index in poses where the approach to each landmark last began
         self._lost: str | None = None  # the landmark lost on the way to it, until seen again
         self._way_back: list[NDArray[np.float64]] = []  # the way walked towards it, reversed, 0.25 m apart
-        self._outside_gate: set[str] = set()  # landmarks whose last observation fell outside the gate
+        # where each landmark's last verified fix put it when that fell outside the gate, and
+        # whether it jumped there (the fix before agreed with the map)
+        self._outside_gate: dict[str, tuple[NDArray[np.float64], bool]] = {}
         self.relocations = 0
+        self.reason: str | None = None
+        self.arrivals: list[dict] = []  # each verified arrival: landmark, laser distance, estimate's distance
+        self._rejections: dict[str, int] = {}
+        self._verify_tries = 0
+        self._verify_frames = 0
+        self._verify_rounds: dict[str, int] = {}
         self._last_good_frame = self._last_scan_time = robot.now()
         self.skipped_frames = 0
         c = self.config.controller
@@ -481,43 +515,65 @@ class LandmarkMission(TracedMission):
         """Whether the latest scan was taken with ``frame`` (lost scans leave it stale)."""
         return self._scan is not None and abs(self._scan.stamp - frame.stamp) <= self.config.scan_max_age
 
-    def _observe(self, name: str, det: Detection, frame: CameraFrame) -> bool:
-        """Locate a recognized landmark with the laser and update EKF-SLAM; False without a fix."""
+    def _fix(self, name: str, det: Detection, frame: CameraFrame):
+        """The verified laser fix of a recognized landmark: ``(located, check)``, or ``(None,
+        reason)`` without one (``"no-scan"``, ``"out-of-reach"``, or the rejection's reason)."""
         if not self._scan_matches(frame):
-            return False
+            return None, "no-scan"
         try:
             located = locate_target(det.outline, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
                                     label=name)
         except (TargetNotLocalized, ValueError) as exc:
             self._log("no-laser-fix", f"{name}: {exc}")
-            return False
+            return None, "out-of-reach"
+        check = verify_board(located, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
+                             width=self.landmarks[name].width)
+        if not check.ok:
+            self._log("fix-rejected", f"{name}: {check.reason}: {check.detail}")
+            return None, check.reason
+        return located, check
+
+    def _observe(self, name: str, det: Detection, frame: CameraFrame) -> str:
+        """Locate a recognized landmark with the laser, verify the fix and update EKF-SLAM.
+
+        Returns ``"used"`` (or ``"outside-gate"``: verified, but not used) or why there is no
+        fix: ``"no-scan"``, ``"out-of-reach"`` or the reason the fix was rejected.
+        """
+        located, why = self._fix(name, det, frame)
+        if located is None:
+            return why
         result = self.ekf.update([located.observation])
         outside = [r for r in result.rejected if r.reason == "label_outside_gate" and r.landmark_id is not None]
         if not outside:
-            self._outside_gate.discard(name)
+            self._outside_gate.pop(name, None)
         else:
             obs, pose = located.observation, self.pose
             seen = np.array([pose.x + obs.range * math.cos(pose.theta + obs.bearing),
                              pose.y + obs.range * math.sin(pose.theta + obs.bearing)])
             off = float(np.linalg.norm(seen - self.ekf.landmark(outside[0].landmark_id).position))
-            drifting = name in self._outside_gate
-            self._outside_gate.add(name)
-            if drifting or off < self.config.moved_distance:
-                # a small or growing gap is the pose's own drift (a robot pushing against what it
-                # cannot see walks on by odometry), not a moved landmark
-                self._log("outside-gate", f"{name}: {off:.2f} m from its estimate, not used")
-                return True
-            # a jump: seen well away from where the map had it, the last look agreeing with the
-            # map. The landmark (or the robot) was moved; the old estimate would drag the pose
-            # away: retire it and map the landmark where it is now.
-            self._outside_gate.discard(name)
-            self._log("moved", f"{name} is {off:.2f} m from where the map has it: mapped again")
+            before = self._outside_gate.get(name)
+            jump = before is None and off >= self.config.moved_distance
+            self._outside_gate[name] = (seen, jump)
+            # moved: a jump (the last fix agreed with the map, this one is far off) that the next
+            # verified fix repeats at the same new place; a small or growing gap is the pose's
+            # own drift (a robot pushing against what it cannot see walks on by odometry)
+            again = (before is not None and before[1] and off >= self.config.moved_distance
+                     and float(np.linalg.norm(seen - before[0])) < 0.5 * self.config.moved_distance)
+            if not again:
+                self._log("outside-gate", f"{name}: {off:.2f} m from its estimate, not used"
+                                          + (" (a jump: a second fix must repeat it)" if jump else ""))
+                return "outside-gate"
+            # the landmark (or the robot) was moved; the old estimate would drag the pose
+            # away: retire it and map the landmark where it is now
+            self._outside_gate.pop(name, None)
+            self._log("moved", f"{name} is {off:.2f} m from where the map has it, in two verified fixes: "
+                               "mapped again")
             self.ekf.retire(outside[0].landmark_id)
             self._landmark_ids.pop(name, None)
             result = self.ekf.update([located.observation])
         for new in result.new:
             self._landmark_ids[name] = new.landmark_id
-        return True
+        return "used"
 
     def _build_map(self) -> None:
         if self._scan is None:
@@ -557,11 +613,19 @@ class LandmarkMission(TracedMission):
         self._last_good_frame = self._last_scan_time = self.robot.now()
         self._log("resumed", reason)
 
-    def _finish(self, status: Status, key: str) -> None:
+    def _finish(self, status: Status, key: str, reason: str) -> None:
         self.robot.stop()
+        self.reason = reason
+        self._log("end", reason)
         self._say(key)
         self.status = status
         self._enter("done")
+
+    def abort(self, reason: str) -> None:
+        """End a running mission now (the caller's time limit): failed, with ``reason``, and
+        the robot says so."""
+        if self.status == "running":
+            self._finish("failed", "timeout", reason)
 
     # ------------------------------------------------------------------ the behaviour
     def tick(self) -> Status:
@@ -572,7 +636,7 @@ class LandmarkMission(TracedMission):
         failure = self._sensor_failure()
         if failure is not None:
             self._log("sensor-failed", failure)
-            self._finish("failed", "sensor_failed")
+            self._finish("failed", "sensor_failed", failure)
             return self.status
         handler = getattr(self, f"_tick_{self.state}")
         handler(scan, frame)
@@ -597,14 +661,7 @@ class LandmarkMission(TracedMission):
         names = [lm.name for lm in self._candidates()]
         hit = self._recognize(frame, names)
         if hit is None:
-            if self._searched + math.radians(self.config.turn_deg) > 2 * math.pi + 1e-6:
-                if self._lost is not None and self._way_back and self.relocations < self.config.max_relocations:
-                    self._look_again()
-                    return
-                self._finish("failed", "none_found")
-                return
-            self._say("no_object")
-            self._start_motion(Pose2(0.0, 0.0, -math.radians(self.config.turn_deg)), "search", turning=True)
+            self._nothing_here()
             return
         name, det = hit
         self._searched = 0.0
@@ -617,20 +674,58 @@ class LandmarkMission(TracedMission):
             self._say("building_map")
             self._build_map()
             self._say("found")
-        if not self._observe(name, det, frame):
-            # recognized but out of the laser's reach (or hidden from it): walk closer along
-            # the camera bearing of the outline's centre, then look again
+        outcome = self._observe(name, det, frame)
+        if outcome == "out-of-reach":
+            # recognized but out of the laser's reach: walk closer along the camera bearing of
+            # the outline's centre, then look again
             centre = det.outline.mean(axis=0)
             bearing = float(frame.camera.bearing(centre[0], centre[1]))
             self._log("closer", f"{name} at {math.degrees(bearing):+.0f} deg")
             self._start_motion(Pose2(self.config.closer_step, 0.0, bearing), "search")
             return
+        if outcome not in ("used", "outside-gate"):  # the fix was rejected: not the board
+            self._rejected_fix(name, det, frame)
+            return
+        self._rejections.pop(name, None)
         self.target = name
         self._seen_from[name] = len(self.poses) - 1
         self._way_back = []
         self._last_seen = self._last_look = self.robot.now()
         self._heading.reset()
         self._enter("approach")
+
+    def _nothing_here(self) -> None:
+        """Nothing to go to in this view: turn right and look again, until a full turn (360
+        degrees, less a quarter of one turn step for the turns' own error) has been searched."""
+        step = math.radians(self.config.turn_deg)
+        if self._searched >= 2 * math.pi - 0.25 * step:
+            if self._lost is not None and self._way_back and self.relocations < self.config.max_relocations:
+                self._look_again()
+                return
+            self._finish("failed", "none_found",
+                         f"nothing recognized in a full turn ({math.degrees(self._searched):.0f} deg)")
+            return
+        self._say("no_object")
+        self._start_motion(Pose2(0.0, 0.0, -step), "search", turning=True)
+
+    def _rejected_fix(self, name: str, det: Detection, frame: CameraFrame) -> None:
+        """A recognized landmark whose laser fix is not its board: look from a step to the side
+        (the side the laser finds free), a few times; then search on."""
+        n = self._rejections.get(name, 0) + 1
+        self._rejections[name] = n
+        centre = det.outline.mean(axis=0)
+        bearing = float(frame.camera.bearing(centre[0], centre[1]))
+        if n <= self.config.max_rejections:
+            for side in (1.0, -1.0) if n % 2 else (-1.0, 1.0):
+                heading = bearing + side * math.pi / 2
+                if self._corridor_free(heading, self.config.sidestep):
+                    self._log("sidestep", f"{name}: the fix was rejected; looking from "
+                                          f"{self.config.sidestep:.2f} m to the {'left' if side > 0 else 'right'}")
+                    c, s_ = math.cos(heading), math.sin(heading)
+                    self._start_motion(Pose2(self.config.sidestep * c, self.config.sidestep * s_, 0.0), "search")
+                    return
+        self._log("ignored", f"{name}: no verified fix after {n} look(s); searching on")
+        self._nothing_here()
 
     def _tick_approach(self, scan, frame) -> None:
         assert self.target is not None
@@ -649,7 +744,10 @@ class LandmarkMission(TracedMission):
                 self._last_seen = now
                 self._observe(self.target, hit[1], frame)
         if distance <= self.config.safe_distance + 1e-3:
-            self._arrived()
+            self.robot.stop()
+            self._log("at-safe-distance", f"{self.target}: {distance:.2f} m by the estimate; measuring")
+            self._verify_tries = 0
+            self._enter("verify")
             return
         if distance > self.config.near_distance and now - self._last_seen > self.config.lost_after:
             self.robot.stop()
@@ -680,24 +778,33 @@ class LandmarkMission(TracedMission):
         """
         if self._scan is None:
             return bearing
-        points = self.robot.base_T_laser.transform_points(self._scan.points())
-        if points.size == 0:
-            return bearing
-        half_width = self.config.body_radius + self.config.clearance
         reach = min(0.8, max(0.0, distance - self.config.safe_distance - 0.1))
         if reach <= 0.05:
             return bearing
         for offset in np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90]):
             h = bearing + offset
-            c, s_ = math.cos(h), math.sin(h)
-            along = points[:, 0] * c + points[:, 1] * s_
-            across = -points[:, 0] * s_ + points[:, 1] * c
-            if not np.any((along > 0.0) & (along < reach + self.config.body_radius) & (np.abs(across) < half_width)):
+            if self._corridor_free(h, reach):
                 if offset != self._detour:
                     self._log("detour", f"{math.degrees(offset):+.0f} deg")
                     self._detour = offset
                 return float(wrap_angle(h))
         return bearing
+
+    def _corridor_free(self, heading: float, length: float) -> bool:
+        """Whether the latest scan shows nothing in the corridor of the robot's width (plus the
+        clearance) that runs ``length`` metres (plus the body's radius) along ``heading``
+        (radians, robot frame); True without a scan."""
+        if self._scan is None:
+            return True
+        points = self.robot.base_T_laser.transform_points(self._scan.points())
+        if points.size == 0:
+            return True
+        half_width = self.config.body_radius + self.config.clearance
+        c, s_ = math.cos(heading), math.sin(heading)
+        along = points[:, 0] * c + points[:, 1] * s_
+        across = -points[:, 0] * s_ + points[:, 1] * c
+        return not bool(np.any((along > 0.0) & (along < length + self.config.body_radius)
+                               & (np.abs(across) < half_width)))
 
     def _waypoints_back(self, since: int) -> list[NDArray[np.float64]]:
         """The way walked from ``poses[since]`` to now, reversed: points 0.25 m apart, then its start."""
@@ -732,6 +839,61 @@ class LandmarkMission(TracedMission):
             self.robot.command_step(step)
         self._start_motion(steps[-1], "search")
 
+    def _tick_verify(self, scan, frame) -> None:
+        """At the safe distance by the estimate: recognize the landmark again and measure the
+        distance to its board with the laser; arrived when that is the safe distance."""
+        assert self.target is not None
+        cfg = self.config
+        if frame is None:
+            return
+        self._frames_seen_in_state += 1
+        if self._frames_seen_in_state < 2:  # let the image settle after a motion
+            return
+        name = self.target
+        hit = self._recognize(frame, [name])
+        located = None
+        if hit is not None:
+            located, why = self._fix(name, hit[1], frame)
+        if located is None and self._frames_seen_in_state < 6:
+            return  # a few frames to recognize it in
+        self._verify_tries += 1
+        if located is None:
+            if self._verify_tries >= cfg.arrival_tries:
+                self._unverified(name, "the landmark is not recognized with a verified laser fix")
+                return
+            self._log("verify", f"{name}: not seen from here; backing off 0.1 m to look again")
+            self._start_motion(Pose2(-0.1, 0.0, 0.0), "verify")
+            return
+        measured = located.observation.range
+        error = measured - cfg.safe_distance
+        if abs(error) <= cfg.arrival_tolerance:
+            self.ekf.update([located.observation])
+            self.arrivals.append({"landmark": name, "laser_distance_m": round(measured, 3),
+                                  "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
+            self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
+            self._arrived()
+            return
+        if self._verify_tries >= cfg.arrival_tries:
+            self._unverified(name, f"the laser puts its board {measured:.2f} m away, not {cfg.safe_distance:.2f}")
+            return
+        # walk the difference along the landmark's bearing (forward, or back when too close)
+        bearing = located.observation.bearing
+        self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; walking {error:+.2f} m")
+        self.robot.command_step(Pose2(0.0, 0.0, bearing))
+        self._start_motion(Pose2(error, 0.0, 0.0), "verify")
+
+    def _unverified(self, name: str, why: str) -> None:
+        """The arrival at ``name`` could not be confirmed: search for it again once, then stop."""
+        rounds = self._verify_rounds.get(name, 0) + 1
+        self._verify_rounds[name] = rounds
+        self._log("arrival-unverified", f"{name}: {why}")
+        if rounds >= 2:
+            self._finish("failed", "not_verified", f"could not confirm the arrival at {name}: {why}")
+            return
+        self.target = None
+        self._searched = 0.0
+        self._start_motion(Pose2(-0.2, 0.0, 0.0), "search")
+
     def _arrived(self) -> None:
         assert self.target is not None
         self.robot.stop()
@@ -743,7 +905,7 @@ class LandmarkMission(TracedMission):
         self.target = None
         done_forward = sum(self.landmarks[n].role == "forward" for n in self.visited)
         if self.phase == "back":
-            self._finish("succeeded", "ends")
+            self._finish("succeeded", "ends", "every landmark reached, each at the safe distance by the laser")
             return
         if done_forward >= min(self.config.forward_landmarks, sum(lm.role == "forward" for lm in self.landmarks.values())):
             self._say("forward_ends")

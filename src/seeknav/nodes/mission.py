@@ -12,7 +12,6 @@ spoken lines into its output folder.
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -66,7 +65,7 @@ def run_mission_node(node: Node, scenario: Any, *, out: Path, config: Any = None
         robot.idle_step(dt)
         time.sleep(dt)
 
-    slam = RemoteSlam(node, drift_per_m=math.radians(config.walk_drift_deg_per_m), initial_pose=scenario.robot.start,
+    slam = RemoteSlam(node, drift_per_m=config.ekf_drift_per_m, initial_pose=scenario.robot.start,
                       clock=robot.now, on_wait=wait, on_pause=on_pause, on_resume=on_resume)
     look = RemoteLook(node)
     trained = [p for p in scenario.world.posters if p.role in ("forward", "back")]
@@ -82,12 +81,13 @@ def run_mission_node(node: Node, scenario: Any, *, out: Path, config: Any = None
     finally:
         robot.finish()
     if mission.status == "running":
-        mission.status = "failed"
-        mission.trace.append(TraceEvent(robot.now(), mission.state, "timeout", f"{max_time:g} s"))
+        mission.abort(f"time limit {max_time:g} s")
     report = {
         "scenario": scenario.name,
         "success": mission.status == "succeeded",
         "status": mission.status,
+        "reason": mission.reason,
+        "arrivals": mission.arrivals,
         "landmarks": [
             {"name": lm.label, "role": mission.landmarks[lm.label].role,
              "estimated": [round(float(v), 4) for v in lm.position], "visited": lm.label in mission.visited}

@@ -186,6 +186,11 @@ class Poster:
         )
 
     @property
+    def width(self) -> float:
+        """The board's width, metres."""
+        return float(math.dist(self.start, self.end))
+
+    @property
     def normal(self) -> NDArray[np.float64]:
         """Unit ``(2,)`` normal on the textured side."""
         dx, dy = self.end[0] - self.start[0], self.end[1] - self.start[1]

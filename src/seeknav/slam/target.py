@@ -48,7 +48,7 @@ from seeknav.sensors.laser import LaserScan
 from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.observation import RangeBearing
 
-__all__ = ["LocatedTarget", "locate_target", "outline_centre"]
+__all__ = ["LocatedTarget", "locate_target", "outline_centre", "BoardCheck", "verify_board"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -251,6 +251,204 @@ def locate_target(
         beams=used.astype(np.int64),
         depth_spread=spread,
     )
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class BoardCheck:
+    """Whether the laser points within an outline's bearings are the recognized board.
+
+    Attributes
+    ----------
+    ok
+        True when they are (:func:`verify_board`).
+    reason
+        ``"board"`` when ``ok``; otherwise why not: ``"too_few_points"``, ``"occluded"`` (some
+        of the points lie well in front of the others: something stands before the board),
+        ``"not_straight"``, ``"not_facing"`` (the segment is seen too obliquely to show the
+        texture), ``"in_front"`` / ``"behind"`` (one straight segment, but too near / too far
+        for the width of the board the camera sees: an occluder before it, or what is behind a
+        board the laser passes under or over).
+    detail
+        A readable sentence with the numbers.
+    points
+        ``(n, 2)`` the points used, ``base_link``, in beam order.
+    normal
+        ``(2,)`` the segment's unit normal, turned towards the camera, ``base_link`` (``None``
+        without a fit).
+    rms
+        Root mean square distance of the points from their line, metres (``nan`` without a fit).
+    width_ratio
+        The angular width a board of the known width would have at the laser's segment, over
+        the outline's angular width (``None`` when the width is unknown or there is no fit).
+    """
+
+    ok: bool
+    reason: str
+    detail: str
+    points: NDArray[np.float64]
+    normal: NDArray[np.float64] | None = None
+    rms: float = float("nan")
+    width_ratio: float | None = None
+
+
+def verify_board(
+    located: LocatedTarget,
+    camera: PinholeCamera,
+    scan: LaserScan,
+    *,
+    base_T_laser: Pose2 = Pose2(),
+    width: float | None = None,
+    edge_margin: float = 0.1,
+    min_points: int = 5,
+    max_rms: float = 0.03,
+    max_step: float = 0.08,
+    max_incidence: float = math.radians(75.0),
+    width_tolerance: float = 0.25,
+) -> BoardCheck:
+    """Check that the laser sees the recognized board where :func:`locate_target` put it.
+
+    A fix is only as good as the return it is made of: the first return along the camera
+    bearing may be a crate in front of the poster, or, where the laser passes under or over
+    the poster, whatever stands behind it. The board is a flat rectangle, so the valid points
+    whose bearings (from the camera's optical centre) fall inside the outline's angular span,
+    less ``edge_margin`` of the span on each side, must
+
+    1. be at least ``min_points``;
+    2. form one straight segment: no step between consecutive points of more than
+       ``max_step`` metres plus four beam spacings at their range plus four times the range
+       noise (estimated from the points' consecutive differences): an occluder in front of
+       part of the board, or a return passing beside it, makes one; and a total-least-squares
+       line with residuals of at most ``max_rms`` metres rms;
+    3. face the camera: the angle between the segment's normal and the line of sight to its
+       centre at most ``max_incidence``;
+    4. with the board's ``width`` known: subtend, at the segment's distance and in its
+       orientation, the angular width the outline has, within a factor ``1 + width_tolerance``
+       (a full occluder in front subtends too much, a return from behind too little).
+
+    Parameters
+    ----------
+    located
+        The fix to check (its centre ray and the outline's span).
+    camera
+        The camera that saw the outline (its mounting gives the optical centre).
+    scan
+        The scan the fix was made from.
+    base_T_laser
+        Where the laser sits on the robot.
+    width
+        The board's width, metres, when known.
+    edge_margin, min_points, max_rms, max_step, max_incidence, width_tolerance
+        As described above (fraction, count, metres, metres, radians, fraction).
+
+    Returns
+    -------
+    BoardCheck
+        The verdict, why, and the segment.
+
+    Examples
+    --------
+    A 0.6 m board 2 m ahead, and the same fix with a crate 0.5 m in front of its left half:
+
+    >>> from seeknav.sensors import PinholeCamera, CameraMount, HOKUYO_URG04LX
+    >>> cam = PinholeCamera.from_fov(640, 480, hfov_deg=60, mount=CameraMount(0, 0, 0.5))
+    >>> a = HOKUYO_URG04LX.angles()
+    >>> r = 2.0 / np.cos(a).clip(0.1)
+    >>> u = 320 + cam.fx * 0.3 / 2.0
+    >>> outline = [[640 - u, 200], [u, 200], [u, 280], [640 - u, 280]]
+    >>> scan = HOKUYO_URG04LX.scan(r)
+    >>> verify_board(locate_target(outline, cam, scan), cam, scan, width=0.6).reason
+    'board'
+    >>> r2 = np.where((a > 0.0) & (a < 0.12), 1.5 / np.cos(a), r)
+    >>> scan2 = HOKUYO_URG04LX.scan(r2)
+    >>> verify_board(locate_target(outline, cam, scan2), cam, scan2, width=0.6).reason
+    'occluded'
+    """
+    if not 0.0 <= edge_margin < 0.5:
+        raise BadInput(f"edge_margin must be in [0, 0.5), got {edge_margin}", field="edge_margin")
+    if width is not None and not (math.isfinite(width) and width > 0):
+        raise BadInput(f"width must be a positive number of metres, got {width}", field="width")
+    cam_xy = np.array([camera.mount.x, camera.mount.y])
+    b_c = located.camera_bearing
+    lo, hi = located.span
+    cut = edge_margin * (hi - lo)
+    ends, valid = scan.points_with_mask()
+    pts = base_T_laser.transform_points(ends[valid])
+    rel = pts - cam_xy
+    angle = np.asarray(wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - b_c))
+    ahead = rel @ np.array([math.cos(b_c), math.sin(b_c)]) > 0
+    inside = ahead & (angle >= lo + cut) & (angle <= hi - cut)
+    order = np.argsort(angle[inside])
+    board = pts[inside][order]
+    empty = np.zeros((0, 2))
+    if board.shape[0] < min_points:
+        return BoardCheck(False, "too_few_points", f"{board.shape[0]} laser point(s) within the outline, need "
+                          f"{min_points}", board if board.size else empty)
+    board, depth, steps, allowed = _drop_isolated(board, cam_xy, abs(scan.angle_increment), max_step)
+    if board.shape[0] < min_points:
+        return BoardCheck(False, "too_few_points", f"{board.shape[0]} laser point(s) within the outline, need "
+                          f"{min_points}", board)
+    if steps.size and bool(np.any(steps > allowed)):
+        near = depth < np.median(depth) - max_step
+        far = depth > np.median(depth) + max_step
+        k = int(max(near.sum(), far.sum()))
+        jump = float(np.ptp(depth))
+        return BoardCheck(False, "occluded", f"the points within the outline break by {float(steps.max()):.2f} m: "
+                          f"{k} of {board.shape[0]} lie up to {jump:.2f} m before the others", board)
+    centre = board.mean(axis=0)
+    _, sv, vt = np.linalg.svd(board - centre, full_matrices=False)
+    direction = vt[0]
+    normal = np.array([-direction[1], direction[0]])
+    if normal @ (cam_xy - centre) < 0:
+        normal = -normal
+    rms = float(sv[1] / math.sqrt(board.shape[0]))
+    if rms > max_rms:
+        return BoardCheck(False, "not_straight", f"the points within the outline are {100 * rms:.1f} cm rms off one "
+                          f"line (at most {100 * max_rms:.1f})", board, normal, rms)
+    sight = cam_xy - centre
+    incidence = math.acos(float(np.clip(normal @ sight / np.linalg.norm(sight), -1.0, 1.0)))
+    if incidence > max_incidence:
+        return BoardCheck(False, "not_facing", f"the segment is seen {math.degrees(incidence):.0f} deg off its "
+                          f"normal (at most {math.degrees(max_incidence):.0f})", board, normal, rms)
+    if width is None:
+        return BoardCheck(True, "board", f"{board.shape[0]} points on one line, {100 * rms:.1f} cm rms", board, normal, rms)
+    # the board of that width, centred where the centre ray meets the segment's line
+    e = np.array([math.cos(b_c), math.sin(b_c)])
+    denom = float(e @ normal)
+    t = float((centre - cam_xy) @ normal) / denom if abs(denom) > 1e-9 else float(np.median(depth))
+    mid = cam_xy + t * e
+    corners = np.array([mid - 0.5 * width * direction, mid + 0.5 * width * direction]) - cam_xy
+    b = np.asarray(wrap_angle(np.arctan2(corners[:, 1], corners[:, 0]) - b_c))
+    ratio = float(abs(b[1] - b[0]) / max(hi - lo, 1e-9))
+    detail = (f"a {width:.2f} m board there would look {ratio:.2f} times as wide as the outline "
+              f"({board.shape[0]} points, {100 * rms:.1f} cm rms)")
+    if ratio > 1.0 + width_tolerance:
+        return BoardCheck(False, "in_front", "the return is in front of the board: " + detail, board, normal, rms, ratio)
+    if ratio < 1.0 / (1.0 + width_tolerance):
+        return BoardCheck(False, "behind", "the return is behind the board: " + detail, board, normal, rms, ratio)
+    return BoardCheck(True, "board", detail, board, normal, rms, ratio)
+
+
+def _drop_isolated(board: NDArray[np.float64], cam_xy: NDArray[np.float64], increment: float, max_step: float):
+    """The board points without those that no neighbour is near (a spurious echo, a mixed
+    pixel: one beam), their depths from the camera, the steps between consecutive ones and the
+    step allowed at each: ``max_step`` plus four beam spacings at their range plus four times
+    the range noise (estimated from the consecutive depth differences)."""
+
+    def measure(points):
+        depth = np.linalg.norm(points - cam_xy, axis=1)
+        steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        noise = 1.4826 * float(np.median(np.abs(np.diff(depth)))) / math.sqrt(2.0) if steps.size else 0.0
+        return depth, steps, max_step + 4.0 * increment * np.maximum(depth[1:], depth[:-1]) + 4.0 * noise
+
+    depth, steps, allowed = measure(board)
+    if steps.size == 0:
+        return board, depth, steps, allowed
+    far = np.concatenate(([True], steps > allowed, [True]))  # a missing neighbour is far
+    lonely = far[:-1] & far[1:]
+    if lonely.any():
+        board = board[~lonely]
+        depth, steps, allowed = measure(board)
+    return board, depth, steps, allowed
 
 
 def _check_outline(outline: ArrayLike) -> NDArray[np.float64]:
