@@ -588,9 +588,11 @@ class FindObjectMission(TracedMission):
         if not check.ok:
             self._log("fix-rejected", f"{check.reason}: {check.detail}")
             return None
+        if check.rejected:
+            self._log("occluder-rejected", check.detail)
+        located = check.located
         pose = self._pose
-        ends, _ = scan.points_with_mask()
-        board = (pose @ self.robot.base_T_laser).transform_points(ends[located.beams])
+        board = pose.transform_points(check.points)
         sighting = ObjectSighting(frame.stamp, pose, det, located, pose.transform_points(located.point[None])[0],
                                   board, frame.image, features)
         self.sightings.append(sighting)

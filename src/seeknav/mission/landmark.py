@@ -531,7 +531,9 @@ class LandmarkMission(TracedMission):
         if not check.ok:
             self._log("fix-rejected", f"{name}: {check.reason}: {check.detail}")
             return None, check.reason
-        return located, check
+        if check.rejected:
+            self._log("occluder-rejected", f"{name}: {check.detail}")
+        return check.located, check
 
     def _observe(self, name: str, det: Detection, frame: CameraFrame) -> str:
         """Locate a recognized landmark with the laser, verify the fix and update EKF-SLAM.
@@ -664,7 +666,6 @@ class LandmarkMission(TracedMission):
             self._nothing_here()
             return
         name, det = hit
-        self._searched = 0.0
         self._lost = None
         if not self._scan_matches(frame):
             self._log("no-scan", "the scan of this frame was lost: look again")
@@ -676,6 +677,7 @@ class LandmarkMission(TracedMission):
             self._say("found")
         outcome = self._observe(name, det, frame)
         if outcome == "out-of-reach":
+            self._searched = 0.0
             # recognized but out of the laser's reach: walk closer along the camera bearing of
             # the outline's centre, then look again
             centre = det.outline.mean(axis=0)
@@ -687,6 +689,7 @@ class LandmarkMission(TracedMission):
             self._rejected_fix(name, det, frame)
             return
         self._rejections.pop(name, None)
+        self._searched = 0.0
         self.target = name
         self._seen_from[name] = len(self.poses) - 1
         self._way_back = []

@@ -36,7 +36,7 @@ bearing)`` from the ``base_link`` origin by the Jacobian of that change of origi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -280,6 +280,13 @@ class BoardCheck:
     width_ratio
         The angular width a board of the known width would have at the laser's segment, over
         the outline's angular width (``None`` when the width is unknown or there is no fit).
+    centre
+        ``(2,)`` where the centre ray meets the board's segment, ``base_link`` (when ``ok``).
+    located
+        The fix to use when ``ok``: the one checked, or, when points in front of the board
+        were left out, the same fix moved onto the board's segment (its ``beams`` the board's).
+    rejected
+        How many points within the outline were left out as not the board's.
     """
 
     ok: bool
@@ -289,6 +296,9 @@ class BoardCheck:
     normal: NDArray[np.float64] | None = None
     rms: float = float("nan")
     width_ratio: float | None = None
+    centre: NDArray[np.float64] | None = None
+    located: LocatedTarget | None = None
+    rejected: int = 0
 
 
 def verify_board(
@@ -303,7 +313,8 @@ def verify_board(
     max_rms: float = 0.03,
     max_step: float = 0.08,
     max_incidence: float = math.radians(75.0),
-    width_tolerance: float = 0.25,
+    width_tolerance: float = 0.2,
+    min_coverage: float = 0.3,
 ) -> BoardCheck:
     """Check that the laser sees the recognized board where :func:`locate_target` put it.
 
@@ -325,6 +336,11 @@ def verify_board(
        orientation, the angular width the outline has, within a factor ``1 + width_tolerance``
        (a full occluder in front subtends too much, a return from behind too little).
 
+    Where the points break into runs (something in front of part of the board), the farthest
+    run that passes 2-4 and spans at least ``min_coverage`` of the outline's bearings is the
+    board: the fix is moved onto it and the points in front are left out (and counted); when no
+    run passes, the fix is rejected as ``"occluded"``.
+
     Parameters
     ----------
     located
@@ -337,8 +353,8 @@ def verify_board(
         Where the laser sits on the robot.
     width
         The board's width, metres, when known.
-    edge_margin, min_points, max_rms, max_step, max_incidence, width_tolerance
-        As described above (fraction, count, metres, metres, radians, fraction).
+    edge_margin, min_points, max_rms, max_step, max_incidence, width_tolerance, min_coverage
+        As described above (fraction, count, metres, metres, radians, fraction, fraction).
 
     Returns
     -------
@@ -360,8 +376,9 @@ def verify_board(
     'board'
     >>> r2 = np.where((a > 0.0) & (a < 0.12), 1.5 / np.cos(a), r)
     >>> scan2 = HOKUYO_URG04LX.scan(r2)
-    >>> verify_board(locate_target(outline, cam, scan2), cam, scan2, width=0.6).reason
-    'occluded'
+    >>> check = verify_board(locate_target(outline, cam, scan2), cam, scan2, width=0.6)
+    >>> check.ok, check.rejected > 0, round(check.located.observation.range, 2)   # the crate is left out
+    (True, True, 2.0)
     """
     if not 0.0 <= edge_margin < 0.5:
         raise BadInput(f"edge_margin must be in [0, 0.5), got {edge_margin}", field="edge_margin")
@@ -372,83 +389,112 @@ def verify_board(
     lo, hi = located.span
     cut = edge_margin * (hi - lo)
     ends, valid = scan.points_with_mask()
+    beam = np.flatnonzero(valid)
     pts = base_T_laser.transform_points(ends[valid])
     rel = pts - cam_xy
     angle = np.asarray(wrap_angle(np.arctan2(rel[:, 1], rel[:, 0]) - b_c))
     ahead = rel @ np.array([math.cos(b_c), math.sin(b_c)]) > 0
-    inside = ahead & (angle >= lo + cut) & (angle <= hi - cut)
-    order = np.argsort(angle[inside])
-    board = pts[inside][order]
-    empty = np.zeros((0, 2))
-    if board.shape[0] < min_points:
-        return BoardCheck(False, "too_few_points", f"{board.shape[0]} laser point(s) within the outline, need "
-                          f"{min_points}", board if board.size else empty)
-    board, depth, steps, allowed = _drop_isolated(board, cam_xy, abs(scan.angle_increment), max_step)
-    if board.shape[0] < min_points:
-        return BoardCheck(False, "too_few_points", f"{board.shape[0]} laser point(s) within the outline, need "
-                          f"{min_points}", board)
-    if steps.size and bool(np.any(steps > allowed)):
-        near = depth < np.median(depth) - max_step
-        far = depth > np.median(depth) + max_step
-        k = int(max(near.sum(), far.sum()))
-        jump = float(np.ptp(depth))
-        return BoardCheck(False, "occluded", f"the points within the outline break by {float(steps.max()):.2f} m: "
-                          f"{k} of {board.shape[0]} lie up to {jump:.2f} m before the others", board)
-    centre = board.mean(axis=0)
-    _, sv, vt = np.linalg.svd(board - centre, full_matrices=False)
+    inside = np.flatnonzero(ahead & (angle >= lo + cut) & (angle <= hi - cut))
+    inside = inside[np.argsort(angle[inside])]
+    if inside.size < min_points:
+        return BoardCheck(False, "too_few_points", f"{inside.size} laser point(s) within the outline, need "
+                          f"{min_points}", pts[inside].reshape(-1, 2))
+    keep, breaks = _drop_isolated(pts[inside], cam_xy, abs(scan.angle_increment), max_step)
+    inside = inside[keep]
+    if inside.size < min_points:
+        return BoardCheck(False, "too_few_points", f"{inside.size} laser point(s) within the outline, need "
+                          f"{min_points}", pts[inside])
+    groups = np.split(inside, np.flatnonzero(breaks) + 1)
+    usable = hi - lo - 2 * cut
+    opts = dict(cam_xy=cam_xy, b_c=b_c, outline_width=hi - lo, width=width, max_rms=max_rms,
+                max_incidence=max_incidence, width_tolerance=width_tolerance)
+    if len(groups) == 1:
+        check = _segment_check(pts[inside], **opts)
+        return check if not check.ok else replace(check, located=located)
+    # an occluder before part of the board, or returns beside it: the board is the farthest
+    # group that is one board segment and covers a good part of the outline
+    depth = np.linalg.norm(pts[inside] - cam_xy, axis=1)
+    jump = float(np.ptp(depth))
+    for g in sorted(groups, key=lambda g: -float(np.median(np.linalg.norm(pts[g] - cam_xy, axis=1)))):
+        cover = float(np.ptp(angle[g])) / max(usable, 1e-9) if g.size > 1 else 0.0
+        if g.size < min_points or cover < min_coverage:
+            continue
+        check = _segment_check(pts[g], **opts)
+        if check.ok:
+            before = inside.size - g.size
+            fix = _fix_on_line(located, check, cam_xy, beams=beam[g])
+            return replace(check, located=fix, rejected=before,
+                           detail=f"{before} of {inside.size} points within the outline lie up to {jump:.2f} m "
+                                  f"before the board (an occluder) and were not used; {check.detail}")
+    return BoardCheck(False, "occluded", f"the points within the outline break into {len(groups)} groups up to "
+                      f"{jump:.2f} m apart, and none is the board", pts[inside])
+
+
+def _segment_check(points: NDArray[np.float64], *, cam_xy, b_c, outline_width, width, max_rms, max_incidence,
+                   width_tolerance) -> BoardCheck:
+    """Whether one unbroken run of points is the board: straight, facing the camera, and (with
+    ``width``) as wide as the outline says."""
+    centre = points.mean(axis=0)
+    _, sv, vt = np.linalg.svd(points - centre, full_matrices=False)
     direction = vt[0]
     normal = np.array([-direction[1], direction[0]])
     if normal @ (cam_xy - centre) < 0:
         normal = -normal
-    rms = float(sv[1] / math.sqrt(board.shape[0]))
+    rms = float(sv[1] / math.sqrt(points.shape[0]))
     if rms > max_rms:
         return BoardCheck(False, "not_straight", f"the points within the outline are {100 * rms:.1f} cm rms off one "
-                          f"line (at most {100 * max_rms:.1f})", board, normal, rms)
+                          f"line (at most {100 * max_rms:.1f})", points, normal, rms)
     sight = cam_xy - centre
     incidence = math.acos(float(np.clip(normal @ sight / np.linalg.norm(sight), -1.0, 1.0)))
     if incidence > max_incidence:
         return BoardCheck(False, "not_facing", f"the segment is seen {math.degrees(incidence):.0f} deg off its "
-                          f"normal (at most {math.degrees(max_incidence):.0f})", board, normal, rms)
-    if width is None:
-        return BoardCheck(True, "board", f"{board.shape[0]} points on one line, {100 * rms:.1f} cm rms", board, normal, rms)
-    # the board of that width, centred where the centre ray meets the segment's line
+                          f"normal (at most {math.degrees(max_incidence):.0f})", points, normal, rms)
+    # where the centre ray meets the segment's line
     e = np.array([math.cos(b_c), math.sin(b_c)])
     denom = float(e @ normal)
-    t = float((centre - cam_xy) @ normal) / denom if abs(denom) > 1e-9 else float(np.median(depth))
+    t = float((centre - cam_xy) @ normal) / denom if abs(denom) > 1e-9 else float(np.linalg.norm(sight))
     mid = cam_xy + t * e
+    if width is None:
+        return BoardCheck(True, "board", f"{points.shape[0]} points on one line, {100 * rms:.1f} cm rms", points,
+                          normal, rms, centre=mid)
     corners = np.array([mid - 0.5 * width * direction, mid + 0.5 * width * direction]) - cam_xy
     b = np.asarray(wrap_angle(np.arctan2(corners[:, 1], corners[:, 0]) - b_c))
-    ratio = float(abs(b[1] - b[0]) / max(hi - lo, 1e-9))
+    ratio = float(abs(b[1] - b[0]) / max(outline_width, 1e-9))
     detail = (f"a {width:.2f} m board there would look {ratio:.2f} times as wide as the outline "
-              f"({board.shape[0]} points, {100 * rms:.1f} cm rms)")
+              f"({points.shape[0]} points, {100 * rms:.1f} cm rms)")
     if ratio > 1.0 + width_tolerance:
-        return BoardCheck(False, "in_front", "the return is in front of the board: " + detail, board, normal, rms, ratio)
+        return BoardCheck(False, "in_front", "the return is in front of the board: " + detail, points, normal, rms,
+                          ratio)
     if ratio < 1.0 / (1.0 + width_tolerance):
-        return BoardCheck(False, "behind", "the return is behind the board: " + detail, board, normal, rms, ratio)
-    return BoardCheck(True, "board", detail, board, normal, rms, ratio)
+        return BoardCheck(False, "behind", "the return is behind the board: " + detail, points, normal, rms, ratio)
+    return BoardCheck(True, "board", detail, points, normal, rms, ratio, centre=mid)
+
+
+def _fix_on_line(located: LocatedTarget, check: BoardCheck, cam_xy: NDArray[np.float64], *,
+                 beams: NDArray[np.int64]) -> LocatedTarget:
+    """``located`` moved to where its centre ray meets the board's segment (``check.centre``)."""
+    p = check.centre
+    r = float(np.hypot(p[0], p[1]))
+    obs = located.observation
+    fixed = RangeBearing(r, math.atan2(p[1], p[0]), covariance=obs.covariance, label=obs.label, stamp=obs.stamp)
+    return replace(located, observation=fixed, depth=float(np.linalg.norm(p - cam_xy)), beams=beams.astype(np.int64))
 
 
 def _drop_isolated(board: NDArray[np.float64], cam_xy: NDArray[np.float64], increment: float, max_step: float):
-    """The board points without those that no neighbour is near (a spurious echo, a mixed
-    pixel: one beam), their depths from the camera, the steps between consecutive ones and the
-    step allowed at each: ``max_step`` plus four beam spacings at their range plus four times
-    the range noise (estimated from the consecutive depth differences)."""
+    """Which board points to keep (not those that no neighbour is near: a spurious echo, a mixed
+    pixel, one beam) and, between consecutive kept ones, where the run breaks: a step of more
+    than ``max_step`` plus four beam spacings at their range plus four times the range noise
+    (estimated from the consecutive depth differences)."""
 
-    def measure(points):
+    def breaks_of(points):
         depth = np.linalg.norm(points - cam_xy, axis=1)
         steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
         noise = 1.4826 * float(np.median(np.abs(np.diff(depth)))) / math.sqrt(2.0) if steps.size else 0.0
-        return depth, steps, max_step + 4.0 * increment * np.maximum(depth[1:], depth[:-1]) + 4.0 * noise
+        return steps > max_step + 4.0 * increment * np.maximum(depth[1:], depth[:-1]) + 4.0 * noise
 
-    depth, steps, allowed = measure(board)
-    if steps.size == 0:
-        return board, depth, steps, allowed
-    far = np.concatenate(([True], steps > allowed, [True]))  # a missing neighbour is far
-    lonely = far[:-1] & far[1:]
-    if lonely.any():
-        board = board[~lonely]
-        depth, steps, allowed = measure(board)
-    return board, depth, steps, allowed
+    far = np.concatenate(([True], breaks_of(board), [True]))  # a missing neighbour is far
+    keep = ~(far[:-1] & far[1:])
+    return keep, breaks_of(board[keep])
 
 
 def _check_outline(outline: ArrayLike) -> NDArray[np.float64]:
