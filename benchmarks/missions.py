@@ -1,19 +1,30 @@
-"""Success rate of the landmark mission over seeds, in the default scene and in variants.
+"""Both missions in the shipped scenes and in held-out-style scenes they were never tuned on.
 
-- ``nao-three-landmarks``: the shipped scene.
-- ``moved``: the same room with the landmarks elsewhere and their textures swapped (the robot
-  must find them by sight, not by place).
-- ``blind``: no landmark visible from the room; success is ending with the give-up line
-  ("No object found, experiment ends, thanks.") after the full turn.
-- ``faulty``: the shipped scene with injected faults (issue 11's target): 10 % of the laser
-  scans lost and one camera frame in ten black (``faults: {laser: {drop_prob: 0.1},
-  camera: {black_prob: 0.1}}``).
+Landmark mission (``seeknav demo``): the shipped ``nao-three-landmarks``, its variants
+``moved`` (other places, swapped textures) and ``faulty`` (10 % of the scans lost, one frame in
+ten black), and the scenes of ``benchmarks/scenes/``: ``l-room`` (an L-shaped room, new
+textures, boards at 10-30 degrees), ``occluder`` (a pillar before F2), ``l-room-faults``
+(twice the noise, lost scans, spurious echoes, black frames), ``far`` (landmarks first seen
+3.6-4.0 m away) and ``l-room-blind`` (no forward landmark visible: the right answer is to give
+up after the full turn). Per run, by the simulator's ground truth:
 
-Writes ``benchmarks/results/missions.json`` and prints a Markdown table.
+- *reports success*: the mission says it succeeded;
+- *all within 0.15 m*: every landmark's estimate within 0.15 m of the poster's centre;
+- *true arrivals*: the robot truly stood at the safe distance (0.30 m, within 0.1 m) from the
+  landmark at each of the three arrivals;
+- *good*: success with both (for the blind scene: the give-up line after a full turn);
+- *false success*: reports success without being at every landmark (a false success is worse
+  than a failure).
+
+Find-object (``seeknav find-object``, graph SLAM): ``lab-five-goals`` and the held-out
+``office``; *good* is success with the robot truly within 0.5 m of the object, *false success*
+a reported success without it; ``bumps`` counts contacts.
+
+Writes ``benchmarks/results/missions.json`` and prints the Markdown table.
 
 Usage::
 
-    .venv/bin/python benchmarks/missions.py [--seeds 20] [--variants faulty ...]
+    .venv/bin/python benchmarks/missions.py [--seeds 5] [--scenes l-room occluder ...] [--localization slam]
 """
 
 from __future__ import annotations
@@ -29,17 +40,23 @@ from pathlib import Path  # noqa: E402
 import yaml  # noqa: E402
 
 from common import RESULTS_DIR, machine, write_result  # noqa: E402
-from seeknav.cli.demo import run_landmark_mission  # noqa: E402
 from seeknav.mission.landmark import LINES  # noqa: E402
 from seeknav.sim.scenario import scenario_path  # noqa: E402
 
 RESULTS = RESULTS_DIR / "missions.json"
+SCENES = Path(__file__).resolve().parent / "scenes"
 FAULTY = {"laser": {"drop_prob": 0.1}, "camera": {"black_prob": 0.1}}
 """The faults of the ``faulty`` variant."""
-VARIANTS = ("nao-three-landmarks", "moved", "blind", "faulty")
+LANDMARK_SCENES = ("nao-three-landmarks", "moved", "faulty", "l-room", "occluder", "l-room-faults", "far",
+                   "l-room-blind")
+FIND_OBJECT_SCENES = ("lab-five-goals", "office")
+BLIND = ("l-room-blind",)
+SAFE, ARRIVAL_TOLERANCE, LANDMARK_TOLERANCE, OBJECT_TOLERANCE = 0.30, 0.10, 0.15, 0.5
 
 
 def variants(folder: Path) -> dict[str, Path]:
+    """Every scene by name: the shipped ones, the two variants written into ``folder``, and
+    the held-out scenes of ``benchmarks/scenes``."""
     base = yaml.safe_load(scenario_path("nao-three-landmarks").read_text())
     moved = yaml.safe_load(yaml.safe_dump(base))
     moved["name"] = "moved"
@@ -52,65 +69,100 @@ def variants(folder: Path) -> dict[str, Path]:
          "width": 0.6, "bottom": 0.25},
     ]
     moved["robot"]["start"] = {"x": 1.0, "y": 1.4, "theta_deg": 180}
-    blind = yaml.safe_load(yaml.safe_dump(base))
-    blind["name"] = "blind"
-    for lm in blind["landmarks"]:  # all turned to face the walls
-        lm["facing_deg"] = lm["facing_deg"] + 180
-        lm["center"] = [lm["center"][0], lm["center"][1]]
-    out = {"nao-three-landmarks": scenario_path("nao-three-landmarks")}
-    for data in (moved, blind):
+    faulty = yaml.safe_load(yaml.safe_dump(base))
+    faulty["name"] = "faulty"
+    faulty["faults"] = FAULTY
+    out = {"nao-three-landmarks": scenario_path("nao-three-landmarks"), "lab-five-goals": scenario_path("lab-five-goals")}
+    for data in (moved, faulty):
         path = folder / f"{data['name']}.yaml"
         path.write_text(yaml.safe_dump(data, sort_keys=False))
         out[data["name"]] = path
-    out["faulty"] = scene_with_faults(folder, "faulty", FAULTY)
+    out.update({p.stem: p for p in sorted(SCENES.glob("*.yaml"))})
     return out
 
 
-def scene_with_faults(folder: Path, name: str, faults: dict) -> Path:
-    """The shipped scene plus a ``faults`` section, written as ``folder/name.yaml``."""
-    data = yaml.safe_load(scenario_path("nao-three-landmarks").read_text())
-    data["name"] = name
-    data["faults"] = faults
-    path = folder / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+def judge_landmark(name: str, report: dict) -> dict:
+    """One landmark-mission run against the truth (module docs)."""
+    said = [u["text"] for u in report["spoken"]]
+    success = report["status"] == "succeeded"
+    within = bool(report["landmarks"]) and all(lm["error_m"] <= LANDMARK_TOLERANCE for lm in report["landmarks"])
+    arrivals = report.get("arrivals", [])
+    true_arrivals = len(arrivals) == 3 and all(abs(a["true_distance_m"] - SAFE) <= ARRIVAL_TOLERANCE for a in arrivals)
+    if name in BLIND:
+        good = not success and bool(said) and said[-1] == LINES["none_found"]
+    else:
+        good = success and within and true_arrivals
+    return {"seed": report["seed"], "success": success, "within": within, "true_arrivals": true_arrivals,
+            "good": good, "false_success": success and not true_arrivals, "reason": report.get("reason"),
+            "bumps": report["bumps"], "last_line": said[-1] if said else None,
+            "errors_m": {lm["name"]: lm["error_m"] for lm in report["landmarks"]},
+            "true_distances_m": [a.get("true_distance_m") for a in arrivals],
+            "simulated_s": report["simulated_s"], "wall_s": report["wall_time_s"]}
+
+
+def judge_find_object(report: dict) -> dict:
+    success = report["status"] == "succeeded"
+    near = report["final_distance_m"] is not None and report["final_distance_m"] <= OBJECT_TOLERANCE
+    return {"seed": report["seed"], "success": success, "good": success and near, "false_success": success and not near,
+            "reason": report.get("reason"), "final_distance_m": report["final_distance_m"],
+            "error_m": report["error_m"], "bumps": report["bumps"], "simulated_s": report["simulated_s"],
+            "wall_s": report["wall_time_s"]}
 
 
 def main(argv: list[str] | None = None) -> int:
+    from seeknav.cli.demo import run_landmark_mission
+    from seeknav.cli.find_object import run_find_object
+    from seeknav.mission.landmark import LandmarkMissionConfig
+    from seeknav.sim.scenario import load_scenario
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS)
-    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS),
-                        help="which scenes to run (default: all)")
+    parser.add_argument("--scenes", nargs="+", choices=LANDMARK_SCENES + FIND_OBJECT_SCENES,
+                        default=list(LANDMARK_SCENES + FIND_OBJECT_SCENES), help="which scenes to run (default: all)")
+    parser.add_argument("--localization", default=None,
+                        help="the landmark mission's localization (default: the mission's own default)")
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name, path in variants(Path(tmp)).items():
-            if name not in args.variants:
-                continue
-            ok, walls, sims, failures = 0, [], [], []
-            for seed in range(args.seeds):
-                report = run_landmark_mission(path, Path(tmp) / f"{name}-{seed}", seed=seed, show_progress=False)
-                if name == "blind":
-                    good = not report["success"] and report["spoken"][-1]["text"] == LINES["none_found"]
+        paths = variants(Path(tmp))
+        for name in args.scenes:
+            runs = []
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                out = Path(tmp) / f"{name}-{seed}"
+                if name in FIND_OBJECT_SCENES:
+                    r = judge_find_object(run_find_object(paths[name], out, seed=seed, record=False, show_progress=False))
                 else:
-                    good = report["success"]
-                ok += good
-                if not good:
-                    failures.append({"seed": seed, "status": report["status"], "visited": report["visited"],
-                                     "last_line": report["spoken"][-1]["text"]})
-                walls.append(report["wall_time_s"])
-                sims.append(report["simulated_s"])
-                print(f"{name} seed {seed}: {'ok' if good else 'FAILED'} ({report['wall_time_s']:.1f} s)",
+                    scenario = load_scenario(paths[name])
+                    extra = {} if args.localization is None else {"localization": args.localization}
+                    config = LandmarkMissionConfig(walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m, **extra)
+                    r = judge_landmark(name, run_landmark_mission(paths[name], out, seed=seed, config=config,
+                                                                  show_progress=False))
+                runs.append(r)
+                print(f"{name} seed {seed}: {'ok' if r['good'] else 'FAILED'}"
+                      f"{' FALSE SUCCESS' if r['false_success'] else ''} ({r['reason']}; {r['wall_s']:.0f} s)",
                       file=sys.stderr)
-            rows.append({"scenario": name, "seeds": args.seeds, "succeeded": ok, "failures": failures,
-                         "wall_s_median": statistics.median(walls), "simulated_s_median": statistics.median(sims)})
-    write_result(args.out, {"benchmark": "missions", "rows": rows, "machine": machine()})
-    print("| scenario | succeeded | median simulated time | median wall time |")
-    print("|---|---|---|---|")
+            errors = [e for r in runs for e in r.get("errors_m", {}).values()]
+            rows.append({
+                "scene": name, "mission": "find-object" if name in FIND_OBJECT_SCENES else "landmark",
+                "seeds": len(runs), "success": sum(r["success"] for r in runs), "good": sum(r["good"] for r in runs),
+                "false_success": sum(r["false_success"] for r in runs),
+                "within": sum(r.get("within", r["good"]) for r in runs),
+                "true_arrivals": sum(r.get("true_arrivals", r["good"]) for r in runs),
+                "landmark_error_median_m": round(statistics.median(errors), 4) if errors else None,
+                "bumps": sum(r["bumps"] for r in runs),
+                "wall_s_median": round(statistics.median(r["wall_s"] for r in runs), 1), "runs": runs,
+            })
+    write_result(args.out, {"benchmark": "missions", "localization": args.localization, "rows": rows,
+                            "machine": machine()})
+    print("| scene | mission | reports success | all within 0.15 m / 0.5 m | truly at the safe distance "
+          "| good | false successes | landmark error median | bumps |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['scenario']} | {r['succeeded']} / {r['seeds']} | {r['simulated_s_median']:.0f} s "
-              f"| {r['wall_s_median']:.1f} s |")
+        med = "-" if r["landmark_error_median_m"] is None else f"{100 * r['landmark_error_median_m']:.1f} cm"
+        print(f"| {r['scene']} | {r['mission']} | {r['success']}/{r['seeds']} | {r['within']} | {r['true_arrivals']} "
+              f"| {r['good']}/{r['seeds']} | {r['false_success']} | {med} | {r['bumps']} |")
     return 0
 
 

@@ -33,7 +33,7 @@ def run(scenario, seed, *, max_time=300.0):
                         on_image=lambda f: seen.__setitem__("frames", seen["frames"] + 1))
     speaker = TextSpeaker()
     mission = FindObjectMission(robot, recognizer, speaker=speaker, rng=rng, initial_pose=scenario.robot.start,
-                                config=FindObjectConfig(robot_radius=scenario.robot.radius))
+                                config=FindObjectConfig(robot_radius=scenario.robot.radius), object_width=target.width)
     dt = scenario.robot.laser.spec.scan_time
     while mission.tick() == "running" and sim.time < max_time:
         robot.step(dt)
@@ -63,10 +63,24 @@ def test_the_mission_finds_the_object_and_stops_in_front_of_it(lab_run):
     for e in mission.trace:
         if e.event == "enter" and (not states or states[-1] != e.state):
             states.append(e.state)
-    assert states[:2] == ["exploring", "facing"] and states[-3:] == ["approaching", "arriving", "done"]
-    assert "confirming" in states
+    assert states[0] == "exploring" and states[-4:] == ["approaching", "arriving", "verifying", "done"]
+    # it arrived only once it recognized the object again, its board at the stand-off distance by the laser
+    assert abs(mission.arrival["laser_distance_m"] - mission.config.standoff) <= mission.config.arrival_tolerance
+    assert mission.reason.startswith("arrived: the object recognized again")
+    assert [e.event for e in mission.trace].count("arrival-verified") == 1
+    # localized by graph SLAM: no contact with anything
+    assert sim.truth.bumps() == 0
     assert [e.stamp for e in mission.trace] == sorted(e.stamp for e in mission.trace)
     assert seen["scans"] > 300 and seen["frames"] > 50
+
+
+def test_a_time_limit_ends_the_mission_with_a_spoken_line():
+    scenario = load_scenario("lab-five-goals")
+    mission, speaker, _, _, _ = run(scenario, 0, max_time=1.0)
+    mission.abort("time limit 1 s")
+    assert mission.status == "failed" and mission.reason == "time limit 1 s"
+    assert speaker.log[-1].text == LINES["timeout"]
+    assert mission.summary()["reason"] == "time limit 1 s"
 
 
 def test_laser_and_triangulation_agree_on_where_the_object_is(lab_run):

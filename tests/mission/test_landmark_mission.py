@@ -35,15 +35,63 @@ def test_the_mission_follows_the_papers_flow(default_run):
     assert seen["scans"] > 100 and seen["frames"] > 10
 
 
+def test_every_arrival_is_measured_by_the_laser_at_the_safe_distance(default_run):
+    mission, speaker, sim, _ = default_run
+    assert [a["landmark"] for a in mission.arrivals] == ["F1", "F2", "B"]
+    for a in mission.arrivals:
+        assert abs(a["laser_distance_m"] - mission.config.safe_distance) <= mission.config.arrival_tolerance
+    verified = [e for e in mission.trace if e.event == "arrival-verified"]
+    assert len(verified) == 3
+    assert mission.reason.startswith("every landmark reached")
+
+
+def test_a_timeout_ends_with_a_reason_and_a_spoken_line(run_landmark_mission):
+    mission, speaker, _, _ = run_landmark_mission(load_scenario("nao-three-landmarks"), 0, max_time=0.5)
+    assert mission.status == "running"
+    mission.abort("time limit 0.5 s")
+    assert mission.status == "failed" and mission.reason == "time limit 0.5 s"
+    assert speaker.log[-1].text == LINES["timeout"]
+    mission.abort("again")  # an ended mission stays as it ended
+    assert mission.reason == "time limit 0.5 s"
+
+
+OCCLUDED = """
+name: occluded
+world:
+  walls:
+    - {polyline: [[0, 0], [6, 0], [6, 4], [0, 4]], closed: true}
+  boxes:
+    - {center: [3.0, 0.35], size: [1.2, 0.5], height: 0.75}
+    - {center: [4.33, 1.43], size: [0.12, 0.12], height: 1.2}   # a pillar before F2
+landmarks:
+  - {name: F1, role: forward, texture: graf.png, center: [2.6, 2.7], facing_deg: 200, width: 0.6, bottom: 0.25}
+  - {name: F2, role: forward, texture: boat.png, center: [4.7, 1.1], facing_deg: 145, width: 0.6, bottom: 0.25}
+  - {name: B,  role: back,    texture: bikes.png, center: [0.25, 1.4], facing_deg: 0, width: 0.6, bottom: 0.25}
+robot:
+  kind: humanoid
+  start: {x: 0.9, y: 2.0, theta_deg: 90}
+  radius: 0.18
+  camera: {model: nao}
+  motion: {drift_deg_per_m: 3.0}
+"""
+
+
+def test_a_pillar_before_a_landmark_is_not_taken_for_it(run_landmark_mission):
+    mission, _, sim, _ = run_landmark_mission(parse_scenario(OCCLUDED), 1, max_time=150.0)
+    f2 = mission.latest_estimates()["F2"].position
+    assert np.linalg.norm(f2 - sim.world.poster("F2").center[:2]) < 0.15  # the board, not the pillar 0.5 m before it
+    rejected = [e for e in mission.trace if e.event == "occluder-rejected" and e.detail.startswith("F2")]
+    assert rejected and "before the board" in rejected[0].detail
+
+
 def test_landmarks_are_where_the_laser_put_them(default_run):
     mission, _, sim, _ = default_run
     world = sim.scenario.world
     estimates = {lm.label: lm.position for lm in (*mission.ekf.retired, *mission.ekf.landmarks)}
     assert set(estimates) == {"F1", "F2", "B"}
-    # F1, seen from the start, is located to a few centimetres; later ones carry the walk's drift
-    assert np.linalg.norm(estimates["F1"] - world.poster("F1").center[:2]) < 0.08
-    for name in ("F2", "B"):
-        assert np.linalg.norm(estimates[name] - world.poster(name).center[:2]) < 0.8
+    # the laser odometry keeps the walk's drift out of the heading: every landmark within 0.15 m
+    for name in ("F1", "F2", "B"):
+        assert np.linalg.norm(estimates[name] - world.poster(name).center[:2]) < 0.15
     # it stopped at the safe distance of the back landmark, by the truth
     b = world.poster("B").center[:2]
     assert np.linalg.norm(sim.truth.pose().translation - b) < 0.30 + 0.15

@@ -179,6 +179,7 @@ def run_landmark_mission(
             picture = draw_matches(world.poster(name).texture, s.image, pa, pb, outline_b=s.detection.outline)
             with atomic_path(recog_dir / f"{name}.png") as tmp:
                 cv2.imwrite(str(tmp), picture)
+        arrivals = _with_truth(mission.arrivals, sim, world)
         report = {
             "scenario": scenario.name,
             "seed": run_seed,
@@ -187,7 +188,7 @@ def run_landmark_mission(
             "status": mission.status,
             "reason": mission.reason,
             "mission_state": mission.state,
-            "arrivals": mission.arrivals,
+            "arrivals": arrivals,
             "landmarks": found,
             "visited": list(mission.visited),
             "spoken": [u.as_dict() for u in speaker.log],
@@ -213,6 +214,25 @@ def run_landmark_mission(
         write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
         write_json_atomic(out / "report.json", report)
     return report
+
+
+def _with_truth(arrivals: list[dict[str, Any]], sim: Any, world: Any) -> list[dict[str, Any]]:
+    """Each verified arrival with the robot's true distance then to the landmark's centre
+    (``true_distance_m``, evaluation only: the simulator's ground truth)."""
+    import math
+
+    import numpy as np
+
+    truth = sim.truth.trajectory()
+    stamps = np.array([s.stamp for s in truth])
+    out = []
+    for a in arrivals:
+        entry = dict(a)
+        if stamps.size:
+            pose = truth[int(np.argmin(np.abs(stamps - a["t"])))].map_T_base
+            entry["true_distance_m"] = round(math.dist((pose.x, pose.y), world.poster(a["landmark"]).center[:2]), 3)
+        out.append(entry)
+    return out
 
 
 def _check_options(args: argparse.Namespace, total_landmarks: int) -> None:

@@ -37,11 +37,12 @@ from seeknav.geometry import Pose2, wrap_angle
 from seeknav.laser.linemap import LineMap
 from seeknav.laser.lines import extract_lines
 from seeknav.localization import LOCALIZATIONS, make_localizer
+from seeknav.localization.ekf import landmark_ekf
 from seeknav.mission.speech import TextSpeaker
 from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot
 from seeknav.sensors.laser import LaserScan
-from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, WalkMotionModel
+from seeknav.slam.ekf import EkfSlam, LandmarkEstimate
 from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.target import locate_target, verify_board
 from seeknav.vision.features import FeatureMethod, Features
@@ -270,13 +271,6 @@ class LandmarkMissionConfig:
         motion is the walk's odometry, none when the laser measured it."""
         return math.radians(self.walk_drift_deg_per_m) if self.localization == "odometry" else 0.0
 
-    def motion_model(self) -> WalkMotionModel:
-        """EKF-SLAM's motion model for this localization: the walk's step errors for walk
-        odometry, a scan match's (a few millimetres and 0.2 degrees a step) for the laser."""
-        if self.localization == "odometry":
-            return WalkMotionModel(heading_drift_per_m=self.ekf_drift_per_m)
-        return WalkMotionModel(step_sigma=(0.001, 0.001, math.radians(0.2)), walk_sigma=(0.002, 0.002))
-
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Landmark:
@@ -381,7 +375,8 @@ class LandmarkMission(TracedMission):
             raise ValueError("the mission needs a feature extractor, or a look function that recognizes for it")
         self._look: Look = look if look is not None else self._look_here
         if slam is None:
-            slam = EkfSlam(self.config.motion_model(), initial_pose=initial_pose, new_landmarks="labelled")
+            slam = landmark_ekf(localization=self.config.localization, drift_per_m=self.config.ekf_drift_per_m,
+                                initial_pose=initial_pose)
         # the motion EKF-SLAM predicts with: the increments of this localizer's estimate
         self.localizer = make_localizer(self.config.localization,
                                         initial_pose @ robot.odometry().odom_T_base.inverse(),
@@ -682,8 +677,18 @@ class LandmarkMission(TracedMission):
             # the outline's centre, then look again
             centre = det.outline.mean(axis=0)
             bearing = float(frame.camera.bearing(centre[0], centre[1]))
-            self._log("closer", f"{name} at {math.degrees(bearing):+.0f} deg")
-            self._start_motion(Pose2(self.config.closer_step, 0.0, bearing), "search")
+            step = self.config.closer_step
+            heading = self._free_heading(bearing, step + self.config.safe_distance + 0.1)
+            if not self._corridor_free(heading, step):  # nothing free that way: look elsewhere
+                self._log("blocked", f"{name} at {math.degrees(bearing):+.0f} deg: no free way closer")
+                self._nothing_here()
+                return
+            self._log("closer", f"{name} at {math.degrees(bearing):+.0f} deg, walking at "
+                                f"{math.degrees(heading):+.0f} deg")
+            # turn to the free heading, walk, then face the landmark's bearing again
+            self.robot.command_step(Pose2(0.0, 0.0, heading))
+            self.robot.command_step(Pose2(step, 0.0, 0.0))
+            self._start_motion(Pose2(0.0, 0.0, float(wrap_angle(bearing - heading))), "search")
             return
         if outcome not in ("used", "outside-gate"):  # the fix was rejected: not the board
             self._rejected_fix(name, det, frame)
@@ -871,7 +876,7 @@ class LandmarkMission(TracedMission):
         error = measured - cfg.safe_distance
         if abs(error) <= cfg.arrival_tolerance:
             self.ekf.update([located.observation])
-            self.arrivals.append({"landmark": name, "laser_distance_m": round(measured, 3),
+            self.arrivals.append({"landmark": name, "t": round(self.robot.now(), 3), "laser_distance_m": round(measured, 3),
                                   "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
             self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
             self._arrived()

@@ -20,6 +20,7 @@ from typing import Any, Callable, Sequence
 
 from seeknav.geometry import Pose2
 from seeknav.io.ros_msgs import header_msg, pose_stamped_msg, stamp_to_ns, typestore
+from seeknav.localization.ekf import landmark_ekf
 from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS
 from seeknav.nodes.transport import Node, NodeUnavailable
@@ -40,9 +41,10 @@ class SlamService:
         self.requests = 0
 
     def _new_filter(self, drift_per_m: float, initial_pose: Pose2) -> EkfSlam:
+        """The mission's filter from the localization stack (the request gives the drift its
+        motion model adds: none when the mission's increments come from the laser)."""
         self.drift_per_m = drift_per_m
-        return EkfSlam(WalkMotionModel(heading_drift_per_m=drift_per_m), initial_pose=initial_pose,
-                       new_landmarks="labelled")
+        return landmark_ekf(localization="odometry", drift_per_m=drift_per_m, initial_pose=initial_pose)
 
     def handle(self, req: Any) -> Any:
         """Apply one ``EkfRequest`` and return the ``EkfState`` reply."""
@@ -136,8 +138,7 @@ class RemoteSlam:
         self._on_wait, self._on_pause, self._on_resume = on_wait, on_pause, on_resume
         self.timeout, self.give_up_after = timeout, give_up_after
         self._seq = 0
-        self._mirror = EkfSlam(WalkMotionModel(heading_drift_per_m=self._drift), initial_pose=initial_pose,
-                               new_landmarks="labelled")
+        self._mirror = landmark_ekf(localization="odometry", drift_per_m=self._drift, initial_pose=initial_pose)
         self.calls = 0
         self.pauses: list[tuple[float, float]] = []
         self._request(P.OP_RESET)
