@@ -89,7 +89,7 @@ def test_landmarks_are_where_the_laser_put_them(default_run):
     world = sim.scenario.world
     estimates = {lm.label: lm.position for lm in (*mission.ekf.retired, *mission.ekf.landmarks)}
     assert set(estimates) == {"F1", "F2", "B"}
-    # the laser odometry keeps the walk's drift out of the heading: every landmark within 0.15 m
+    # localized by laser SLAM, the walk's drift stays out of the heading: every landmark within 0.15 m
     for name in ("F1", "F2", "B"):
         assert np.linalg.norm(estimates[name] - world.poster(name).center[:2]) < 0.15
     # it stopped at the safe distance of the back landmark, by the truth

@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--min-score", type=int, default=5, help="matches that make a landmark recognized, N (default 5)")
     p.add_argument("--forward-landmarks", type=int, default=2, help="forward landmarks before going back, T2 (default 2)")
     p.add_argument("--max-time", type=float, default=400.0, metavar="S", help="simulated seconds at most (default 400)")
-    add_localization(p, "laser-odometry", what=" (the motion EKF-SLAM predicts with)")
+    add_localization(p, "slam", what=" (the motion EKF-SLAM predicts with)")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     add_json(p)

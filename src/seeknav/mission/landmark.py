@@ -208,10 +208,12 @@ class LandmarkMissionConfig:
         comes from the walk's odometry (``localization="odometry"``).
     localization
         Where the motion that EKF-SLAM predicts with comes from
-        (:data:`seeknav.localization.LOCALIZATIONS`): ``laser-odometry`` (PLICP scan matching
-        with the walk odometry as each match's guess: the scans see the walk's real turns, so
-        the heading does not drift), ``slam`` (the increments of pose-graph SLAM) or the walk's
-        own ``odometry`` (the drift left to the calibration).
+        (:data:`seeknav.localization.LOCALIZATIONS`): ``slam`` (the increments of laser grid
+        SLAM, pose-graph by default: each scan matched against the map built so far, so neither
+        the walk's heading drift nor scan-to-scan error accumulates), ``laser-odometry`` (PLICP
+        scan-to-scan matching with the walk odometry as each match's guess: no drift, but its
+        per-match error adds up over a walk) or the walk's own ``odometry`` (the drift left to
+        the calibration).
     slam_method
         With ``localization="slam"``: :data:`seeknav.localization.SLAM_METHODS`.
     controller
@@ -241,7 +243,7 @@ class LandmarkMissionConfig:
     sidestep: float = 0.4
     max_rejections: int = 2
     walk_drift_deg_per_m: float = 0.0
-    localization: str = "laser-odometry"
+    localization: str = "slam"
     slam_method: str = "graph"
     controller: Mapping[str, float] = field(
         default_factory=lambda: {"kp": 0.9, "ki": 0.25, "kd": 0.05, "lam": 0.7, "mu": 0.5}
@@ -414,6 +416,7 @@ class LandmarkMission(TracedMission):
         self.reason: str | None = None
         self.arrivals: list[dict] = []  # each verified arrival: landmark, laser distance, estimate's distance
         self._rejections: dict[str, int] = {}
+        self._last_fix: dict[str, tuple[float, NDArray[np.float64]]] = {}  # time and map point of the last verified fix
         self._verify_tries = 0
         self._verify_frames = 0
         self._verify_rounds: dict[str, int] = {}
@@ -539,14 +542,15 @@ class LandmarkMission(TracedMission):
         located, why = self._fix(name, det, frame)
         if located is None:
             return why
+        obs, pose = located.observation, self.pose
+        seen = np.array([pose.x + obs.range * math.cos(pose.theta + obs.bearing),
+                         pose.y + obs.range * math.sin(pose.theta + obs.bearing)])
+        self._last_fix[name] = (self.robot.now(), seen)
         result = self.ekf.update([located.observation])
         outside = [r for r in result.rejected if r.reason == "label_outside_gate" and r.landmark_id is not None]
         if not outside:
             self._outside_gate.pop(name, None)
         else:
-            obs, pose = located.observation, self.pose
-            seen = np.array([pose.x + obs.range * math.cos(pose.theta + obs.bearing),
-                             pose.y + obs.range * math.sin(pose.theta + obs.bearing)])
             off = float(np.linalg.norm(seen - self.ekf.landmark(outside[0].landmark_id).position))
             before = self._outside_gate.get(name)
             jump = before is None and off >= self.config.moved_distance
@@ -738,22 +742,29 @@ class LandmarkMission(TracedMission):
     def _tick_approach(self, scan, frame) -> None:
         assert self.target is not None
         now = self.robot.now()
-        target = self._landmark_position(self.target)
-        if target is None:
-            self._enter("search")
-            return
-        pose = self.pose
-        dx, dy = target[0] - pose.x, target[1] - pose.y
-        distance = math.hypot(dx, dy)
-        if frame is not None and now - self._last_look >= self.config.recognition_period:
+        cfg = self.config
+        if frame is not None and now - self._last_look >= cfg.recognition_period:
             self._last_look = now
             hit = self._recognize(frame, [self.target])
             if hit is not None:
                 self._last_seen = now
                 self._observe(self.target, hit[1], frame)
-        if distance <= self.config.safe_distance + 1e-3:
+        target = self._landmark_position(self.target)
+        if target is None:
+            self._enter("search")
+            return
+        fix = self._last_fix.get(self.target)
+        if fix is not None and now - fix[0] <= 3.0 * cfg.recognition_period:
+            target = fix[1]  # a fresh verified fix: where the laser saw the board a moment ago
+        pose = self.pose
+        dx, dy = target[0] - pose.x, target[1] - pose.y
+        distance = math.hypot(dx, dy)
+        # something solid (several beams) right before the body
+        blocked = not self._corridor_free(0.0, 0.05, min_points=3)
+        if distance <= cfg.safe_distance + 1e-3 or (blocked and distance <= cfg.near_distance):
             self.robot.stop()
-            self._log("at-safe-distance", f"{self.target}: {distance:.2f} m by the estimate; measuring")
+            self._log("at-safe-distance", f"{self.target}: {distance:.2f} m by the estimate"
+                                          f"{', the way ahead blocked' if blocked else ''}; measuring")
             self._verify_tries = 0
             self._enter("verify")
             return
@@ -772,6 +783,8 @@ class LandmarkMission(TracedMission):
         w = self._heading.update(error)
         v = self.config.walk_speed * max(0.0, math.cos(error)) if abs(error) < math.radians(45) else 0.0
         v = min(v, max(0.02, distance - self.config.safe_distance))
+        if blocked:  # never push: turn towards the free heading in place
+            v = 0.0
         self.robot.command_velocity(v, w)
 
     def _free_heading(self, bearing: float, distance: float) -> float:
@@ -798,10 +811,10 @@ class LandmarkMission(TracedMission):
                 return float(wrap_angle(h))
         return bearing
 
-    def _corridor_free(self, heading: float, length: float) -> bool:
-        """Whether the latest scan shows nothing in the corridor of the robot's width (plus the
-        clearance) that runs ``length`` metres (plus the body's radius) along ``heading``
-        (radians, robot frame); True without a scan."""
+    def _corridor_free(self, heading: float, length: float, *, min_points: int = 1) -> bool:
+        """Whether the latest scan shows fewer than ``min_points`` points in the corridor of the
+        robot's width (plus the clearance) that runs ``length`` metres (plus the body's radius)
+        along ``heading`` (radians, robot frame); True without a scan."""
         if self._scan is None:
             return True
         points = self.robot.base_T_laser.transform_points(self._scan.points())
@@ -811,8 +824,8 @@ class LandmarkMission(TracedMission):
         c, s_ = math.cos(heading), math.sin(heading)
         along = points[:, 0] * c + points[:, 1] * s_
         across = -points[:, 0] * s_ + points[:, 1] * c
-        return not bool(np.any((along > 0.0) & (along < length + self.config.body_radius)
-                               & (np.abs(across) < half_width)))
+        inside = (along > 0.0) & (along < length + self.config.body_radius) & (np.abs(across) < half_width)
+        return int(np.count_nonzero(inside)) < min_points
 
     def _waypoints_back(self, since: int) -> list[NDArray[np.float64]]:
         """The way walked from ``poses[since]`` to now, reversed: points 0.25 m apart, then its start."""
