@@ -174,7 +174,11 @@ def test_demo_interrupted_keeps_the_mission_state_trace_and_log(tmp_path):
     assert done_run.returncode == 1, done_run.stderr  # 3 s is too short for the mission: failed, not interrupted
     again = json.loads((out / "report.json").read_text())
     assert again["status"] == "failed" and "interrupted" not in again and again["simulated_s"] <= 3.1
-    assert json.loads((out / "trace.json").read_text())[-1]["event"] == "timeout"
+    ending = [e for e in json.loads((out / "trace.json").read_text()) if e["event"] == "end"]
+    assert len(ending) == 1 and ending[0]["detail"] == "time limit 3 s" == again["reason"]
+    from seeknav.mission.landmark import LINES
+
+    assert again["spoken"][-1]["text"] == LINES["timeout"]  # the time limit has its spoken line too
     _no_temporaries(out)
 
 

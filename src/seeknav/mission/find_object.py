@@ -98,6 +98,12 @@ class FindObjectConfig:
         Seconds between two recognitions while driving to the object.
     min_inliers
         Homography inliers a recognition needs on top of the recognizer's score.
+    weak_inliers, closer_distance, closer_timeout, max_closer
+        A recognition with a verified laser fix but fewer than ``min_inliers`` inliers (at
+        least ``weak_inliers``), or a sighting that does not repeat, farther than
+        ``closer_distance`` metres: the robot drives to ``closer_distance`` from it (for at
+        most ``closer_timeout`` seconds), where the object shows more inliers, and looks again,
+        ``max_closer`` times per place, instead of giving it up.
     max_range
         Laser fixes farther than this (metres) are ignored.
     confirm_count, confirm_window, agree_radius
@@ -148,6 +154,10 @@ class FindObjectConfig:
     recognition_period: float = 0.6
     approach_recognition_period: float = 1.0
     min_inliers: int = 8
+    weak_inliers: int = 5
+    closer_distance: float = 1.5
+    closer_timeout: float = 25.0
+    max_closer: int = 2
     max_range: float = 4.0
     confirm_count: int = 3
     confirm_window: float = 4.0
@@ -454,8 +464,8 @@ class FindObjectMission(TracedMission):
     ----------
     status, state
         ``running``/``succeeded``/``failed``, and the state of the state machine
-        (``start``, ``exploring``, ``facing``, ``confirming``, ``approaching``, ``arriving``, ``verifying``,
-        ``done``).
+        (``start``, ``exploring``, ``closing``, ``facing``, ``confirming``, ``approaching``,
+        ``arriving``, ``verifying``, ``done``).
     trace
         One :class:`~seeknav.mission.trace.TraceEvent` per state change, recognition and
         utterance.
@@ -496,6 +506,9 @@ class FindObjectMission(TracedMission):
         self._verify_tries = 0
         self._verify_frames = 0
         self._backing_until: float | None = None
+        self._weak: tuple[float, NDArray[np.float64]] | None = None  # the last weak sighting
+        self._closer: list[NDArray[np.float64]] = []  # places driven closer to
+        self._closer_start = 0.0
         self.localizer = make_localizer(localization, initial_pose @ robot.odometry().odom_T_base.inverse(),
                                         base_T_laser=robot.base_T_laser, slam_method=slam_method,
                                         seed=int(rng.integers(2**31)))
@@ -570,8 +583,9 @@ class FindObjectMission(TracedMission):
         cfg = self.config
         features = self.extractor.detect_and_describe(frame.image)
         det = self.recognizer.detect_features(features, rng=self.rng)
-        if not det.found or det.outline is None or det.inliers < cfg.min_inliers:
+        if not det.found or det.outline is None or det.inliers < min(cfg.weak_inliers, cfg.min_inliers):
             return None
+        weak = det.inliers < cfg.min_inliers
         if scan is None:
             self._log("no-laser-fix", "no scan")
             return None
@@ -592,6 +606,11 @@ class FindObjectMission(TracedMission):
             self._log("occluder-rejected", check.detail)
         located = check.located
         pose = self._pose
+        if weak:  # seen, but too few inliers to count: a place to look at from closer
+            self._weak = (self.robot.now(), pose.transform_points(located.point[None])[0])
+            self._log("weak-sighting", f"inliers {det.inliers} < {cfg.min_inliers}, "
+                                       f"{located.observation.range:.2f} m away")
+            return None
         board = pose.transform_points(check.points)
         sighting = ObjectSighting(frame.stamp, pose, det, located, pose.transform_points(located.point[None])[0],
                                   board, frame.image, features)
@@ -676,9 +695,53 @@ class FindObjectMission(TracedMission):
                     self._aim = s.position
                     self._enter("facing")
                     return
+            elif self._weak is not None and self._weak[0] >= now - 1e-9 and self._go_closer(self._weak[1]):
+                return
         tick = self._drive(self.explorer, scan)
         if tick.status == "done":
             self._finish("failed", "not_found", "explored without finding the object")
+
+    def _go_closer(self, xy: NDArray[np.float64]) -> bool:
+        """Drive to ``closer_distance`` from a place the object may be (module docs); False
+        when it is near already, was driven to ``max_closer`` times, or no free goal exists."""
+        cfg = self.config
+        here = self._pose.translation
+        away = here - xy
+        d = float(np.linalg.norm(away))
+        tries = sum(1 for p in self._closer if np.linalg.norm(p - xy) < 2 * cfg.agree_radius)
+        if d <= cfg.closer_distance + 0.3 or tries >= cfg.max_closer or self._is_rejected(xy, self.robot.now()):
+            return False
+        nav = Navigator(Costmap(self.map, params=cfg.costmap), planner=self.explorer.navigator.planner,
+                        params=NavigatorParams(goal_tolerance=0.15))
+        for r in (cfg.closer_distance, cfg.closer_distance + 0.3, cfg.closer_distance - 0.3):
+            goal = xy + away / d * r
+            if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED:
+                break
+        else:
+            return False
+        self._closer.append(np.array(xy, dtype=float))
+        watch_slip(nav, self.localizer)
+        nav.set_goal(goal, now=self.robot.now())
+        self.navigator = nav
+        self._aim = np.array(xy, dtype=float)
+        self._closer_start = self.robot.now()
+        self._log("closer", f"to ({goal[0]:.2f}, {goal[1]:.2f}), {cfg.closer_distance:.1f} m from a sighting "
+                            f"{d:.2f} m away")
+        self.robot.stop()
+        self._enter("closing")
+        return True
+
+    def _tick_closing(self, scan, frame) -> None:
+        """Drive closer to a sighting, then face it and look again."""
+        self._integrate(scan)
+        assert self.navigator is not None
+        tick = self._drive(self.navigator, scan)
+        if tick.status == "running" and self.robot.now() - self._closer_start <= self.config.closer_timeout:
+            return
+        self.robot.stop()
+        self.navigator = None
+        self.explorer.navigator.motion_check.reset()
+        self._enter("facing")
 
     def _agreeing(self, sightings: Sequence[ObjectSighting], now: float) -> list[ObjectSighting] | None:
         """The recent sightings that confirm the object (:func:`confirm_sightings`), or ``None``."""
@@ -713,6 +776,8 @@ class FindObjectMission(TracedMission):
                     self._on_confirmed(agreeing)
                     return
         if now - self._look_start > cfg.confirm_timeout:
+            if self._go_closer(self._aim):
+                return
             self._rejected.append((now, self._aim))
             self._log("unconfirmed", "the sighting did not repeat; exploring on")
             self.explorer.navigator.motion_check.reset()
