@@ -22,7 +22,7 @@ from seeknav.geometry import Pose2
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
 
-__all__ = ["Robot", "TappedRobot", "Odometry", "CameraFrame", "RobotKind"]
+__all__ = ["Robot", "Bumper", "TappedRobot", "Odometry", "CameraFrame", "RobotKind", "bumped"]
 
 RobotKind = Literal["differential", "humanoid"]
 
@@ -131,6 +131,24 @@ class Robot(Protocol):
         ...
 
 
+@runtime_checkable
+class Bumper(Protocol):
+    """An optional signal beside :class:`Robot`: the body's contact sensor (the simulator's
+    contact, a bumper on a real robot). Where a robot has it, the missions mark the place of a
+    contact as an obstacle and replan, so what the laser does not see (glass) is hit once, not
+    pushed into."""
+
+    def bumped(self) -> bool:
+        """Whether the body touched something since the last call."""
+        ...
+
+
+def bumped(robot: object) -> bool:
+    """``robot.bumped()`` where the robot has a bumper (:class:`Bumper`), else False."""
+    probe = getattr(robot, "bumped", None)
+    return bool(probe()) if callable(probe) else False
+
+
 class TappedRobot:
     """A :class:`Robot` that passes every call through and shows what the robot sensed to
     ``on_scan`` and ``on_image`` (for recording a run) before the caller gets it.
@@ -192,3 +210,7 @@ class TappedRobot:
 
     def odometry(self) -> Odometry:
         return self._robot.odometry()
+
+    def bumped(self) -> bool:
+        """The wrapped robot's bumper (:func:`bumped`: False without one)."""
+        return bumped(self._robot)

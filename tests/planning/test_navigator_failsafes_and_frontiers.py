@@ -10,6 +10,7 @@ import pytest
 
 from seeknav.geometry import Pose2
 from seeknav.planning import (
+    INSCRIBED,
     Costmap,
     CostmapParams,
     FrontierExplorer,
@@ -219,3 +220,31 @@ def test_exploration_covers_a_small_room() -> None:
     # coverage grows over time
     free = [c.free_m2 for c in explorer.coverage]
     assert free[-1] > 1.5 * free[0]
+
+
+GLASS = CORRIDOR.replace("    - {polyline: [[0, 0], [6, 0], [6, 3], [0, 3]], closed: true}",
+                         "    - {polyline: [[0, 0], [6, 0], [6, 3], [0, 3]], closed: true}\n"
+                         "    - {start: [1.2, 0.5], end: [1.2, 2.5], glass: true}")
+
+
+def test_a_bumper_contact_marks_what_the_laser_does_not_see_and_starts_a_recovery() -> None:
+    from seeknav.robot import TappedRobot, bumped
+
+    sim = Simulation(parse_scenario(GLASS), seed=1)
+    robot = TappedRobot(sim.robot)
+    nav = Navigator(Costmap(known_room(6.0, 3.0), params=CostmapParams(robot_radius=0.2, inflation_radius=0.5)),
+                    params=NavigatorParams(replan_period=None))
+    start = sim.scenario.robot.start
+    nav.set_goal((5.3, 1.5), now=0.0)
+    robot.command_velocity(0.3, 0.0)  # straight at the glass, 0.4 m ahead of the body
+    while not bumped(robot) and sim.time < 10.0:
+        robot.step(0.1)
+    assert sim.time < 10.0 and not bumped(robot)  # one contact, reported once
+    pose = start @ robot.odometry().odom_T_base
+    ahead = pose.transform_points(np.array([[0.25, 0.0]]))
+    assert nav.costmap.cost_at(ahead)[0] < INSCRIBED  # the laser saw nothing there
+    tick = nav.contact(sim.time, pose)
+    assert nav.costmap.cost_at(ahead)[0] >= INSCRIBED  # the bumper did
+    assert tick.state == "recovering" and [e.kind for e in nav.events][-2:] == ["contact", "recovery"]
+    assert nav.stuck_events and nav.stuck_events[-1].map_T_base_then.distance_to(pose) < 0.01
+    assert not bumped(object())  # a robot without a bumper never reports a contact

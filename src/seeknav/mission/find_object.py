@@ -48,7 +48,7 @@ from seeknav.mission.speech import TextSpeaker
 from seeknav.planning import INSCRIBED, Costmap, CostmapParams, ExplorationParams, FrontierExplorer, Navigator
 from seeknav.planning import NavigatorParams
 from seeknav.localization import make_localizer, watch_slip
-from seeknav.robot import CameraFrame, Robot
+from seeknav.robot import CameraFrame, Robot, bumped
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.errors import DegenerateGeometry, TargetNotLocalized
@@ -628,7 +628,11 @@ class FindObjectMission(TracedMission):
         """One tick of ``behaviour`` (explorer or navigator), the stuck correction, the command."""
         nav = self._nav()
         seen = len(nav.stuck_events)
-        tick = behaviour.tick(**self._scan_input(scan))
+        if bumped(self.robot):  # the bumper: what the laser does not see is hit once, not pushed into
+            self._log("bump", "the body touched something: marked as an obstacle, replanning")
+            tick = nav.contact(self.robot.now(), self._pose, forward=self._odom.v >= 0)
+        else:
+            tick = behaviour.tick(**self._scan_input(scan))
         if len(nav.stuck_events) > seen:
             self.localizer.stuck(nav.stuck_events[-1].map_T_base_then, self._odom.odom_T_base)
             self._log("stuck", "the wheels turned while the body stood: marked as an obstacle")

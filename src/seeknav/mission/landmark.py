@@ -40,7 +40,7 @@ from seeknav.localization import LOCALIZATIONS, make_localizer
 from seeknav.localization.ekf import landmark_ekf
 from seeknav.mission.speech import TextSpeaker
 from seeknav.mission.trace import TracedMission, TraceEvent
-from seeknav.robot import CameraFrame, Robot
+from seeknav.robot import CameraFrame, Robot, bumped
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.ekf import EkfSlam, LandmarkEstimate
 from seeknav.slam.errors import TargetNotLocalized
@@ -416,6 +416,7 @@ class LandmarkMission(TracedMission):
         self.reason: str | None = None
         self.arrivals: list[dict] = []  # each verified arrival: landmark, laser distance, estimate's distance
         self._rejections: dict[str, int] = {}
+        self._contacts: list[NDArray[np.float64]] = []  # map points where the bumper touched something
         self._last_fix: dict[str, tuple[float, NDArray[np.float64]]] = {}  # time and map point of the last verified fix
         self._verify_tries = 0
         self._verify_frames = 0
@@ -461,6 +462,10 @@ class LandmarkMission(TracedMission):
                     self._searched += abs(step.theta) if step.theta < 0 else 0.0
         self._moved_to = moved_to
         self.poses.append((now, self.ekf.pose, self.ekf.pose_covariance))
+        if bumped(self.robot):  # the bumper: remember what the laser does not see, just ahead
+            ahead = self.pose.transform_points(np.array([[self.config.body_radius + 0.05, 0.0]]))[0]
+            self._contacts.append(ahead)
+            self._log("bump", f"the body touched something at ({ahead[0]:.2f}, {ahead[1]:.2f}): an obstacle now")
         frame = self.robot.latest_image()
         if frame is not None:
             if frame_is_informative(frame.image):
@@ -814,10 +819,14 @@ class LandmarkMission(TracedMission):
     def _corridor_free(self, heading: float, length: float, *, min_points: int = 1) -> bool:
         """Whether the latest scan shows fewer than ``min_points`` points in the corridor of the
         robot's width (plus the clearance) that runs ``length`` metres (plus the body's radius)
-        along ``heading`` (radians, robot frame); True without a scan."""
-        if self._scan is None:
-            return True
-        points = self.robot.base_T_laser.transform_points(self._scan.points())
+        along ``heading`` (radians, robot frame), the places where the bumper touched something
+        included; True without either."""
+        points = np.zeros((0, 2))
+        if self._scan is not None:
+            points = self.robot.base_T_laser.transform_points(self._scan.points())
+        if self._contacts:  # what the bumper found stays in the way (glass the laser does not see)
+            touched = self.pose.inverse().transform_points(np.array(self._contacts))
+            points = np.vstack([points, np.repeat(touched, max(min_points, 1), axis=0)])
         if points.size == 0:
             return True
         half_width = self.config.body_radius + self.config.clearance

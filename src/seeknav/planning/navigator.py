@@ -394,6 +394,18 @@ class Navigator:
             return "periodic"
         return None
 
+    def contact(self, now: float, map_T_base: Pose2, *, forward: bool = True) -> NavTick:
+        """The body touched something (a bumper): mark the arc just ahead of it (behind it when
+        ``forward`` is False) as an obstacle, record a :class:`StuckEvent` and recover, then
+        replan around it. Returns the tick to command now."""
+        self._on_stuck(now, now, map_T_base @ Pose2(-1e-3 if forward else 1e-3, 0.0, 0.0), map_T_base)
+        self.events.append(NavEvent(now, "contact", "stuck", "the bumper"))
+        if self.state in ("idle", "succeeded", "failed") or self.goal is None:
+            return NavTick("idle" if self.state == "idle" else self.state, STOP, self.state, self.reason)  # type: ignore[arg-type]
+        if self.state == "recovering":  # already backing off: the mark is enough
+            return NavTick("running", STOP, "recovering")
+        return self._recover(now, map_T_base, "stuck")
+
     def _on_stuck(self, now: float, since: float, then: Pose2, map_T_base: Pose2) -> None:
         """Mark an arc just ahead of where the robot got stuck (the side it was driving to)."""
         forward = then.between(map_T_base).x >= 0

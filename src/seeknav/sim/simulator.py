@@ -92,6 +92,7 @@ class SimRobot:
 
     def __init__(self, sim: "Simulation") -> None:
         self._sim = sim
+        self._bumps_seen = 0
 
     @property
     def kind(self) -> RobotKind:
@@ -133,6 +134,13 @@ class SimRobot:
     def latest_scan(self) -> LaserScan | None:
         scan, self._sim._pending_scan = self._sim._pending_scan, None
         return scan
+
+    def bumped(self) -> bool:
+        """The contact sensor (:class:`seeknav.robot.Bumper`): whether the body touched an
+        obstacle since the last call."""
+        now = self._sim._bumps
+        touched, self._bumps_seen = now > self._bumps_seen, now
+        return touched
 
     def latest_image(self) -> CameraFrame | None:
         return self._sim._take_image()
