@@ -1,12 +1,12 @@
 """Both missions in the shipped scenes and in held-out-style scenes they were never tuned on.
 
 Landmark mission (``seeknav demo``): the shipped ``nao-three-landmarks``, its variants
-``moved`` (other places, swapped textures) and ``faulty`` (10 % of the scans lost, one frame in
-ten black), and the scenes of ``benchmarks/scenes/``: ``l-room`` (an L-shaped room, new
+``moved`` (other places, swapped textures), ``faulty`` (10 % of the scans lost, one frame in
+ten black) and ``blind`` (every landmark turned to the wall), and the scenes of ``benchmarks/scenes/``: ``l-room`` (an L-shaped room, new
 textures, boards at 10-30 degrees), ``occluder`` (a pillar before F2), ``l-room-faults``
 (twice the noise, lost scans, spurious echoes, black frames), ``far`` (landmarks first seen
 3.6-4.0 m away) and ``l-room-blind`` (no forward landmark visible: the right answer is to give
-up after the full turn). Per run, by the simulator's ground truth:
+up after the full turn, as in ``blind``). Per run, by the simulator's ground truth:
 
 - *reports success*: the mission says it succeeded;
 - *all within 0.15 m*: every landmark's estimate within 0.15 m of the poster's centre;
@@ -47,10 +47,10 @@ RESULTS = RESULTS_DIR / "missions.json"
 SCENES = Path(__file__).resolve().parent / "scenes"
 FAULTY = {"laser": {"drop_prob": 0.1}, "camera": {"black_prob": 0.1}}
 """The faults of the ``faulty`` variant."""
-LANDMARK_SCENES = ("nao-three-landmarks", "moved", "faulty", "l-room", "occluder", "l-room-faults", "far",
+LANDMARK_SCENES = ("nao-three-landmarks", "moved", "faulty", "blind", "l-room", "occluder", "l-room-faults", "far",
                    "l-room-blind")
 FIND_OBJECT_SCENES = ("lab-five-goals", "office")
-BLIND = ("l-room-blind",)
+BLIND = ("blind", "l-room-blind")
 SAFE, ARRIVAL_TOLERANCE, LANDMARK_TOLERANCE, OBJECT_TOLERANCE = 0.30, 0.10, 0.15, 0.5
 
 
@@ -72,8 +72,12 @@ def variants(folder: Path) -> dict[str, Path]:
     faulty = yaml.safe_load(yaml.safe_dump(base))
     faulty["name"] = "faulty"
     faulty["faults"] = FAULTY
+    blind = yaml.safe_load(yaml.safe_dump(base))
+    blind["name"] = "blind"
+    for lm in blind["landmarks"]:  # all turned to face the walls
+        lm["facing_deg"] = lm["facing_deg"] + 180
     out = {"nao-three-landmarks": scenario_path("nao-three-landmarks"), "lab-five-goals": scenario_path("lab-five-goals")}
-    for data in (moved, faulty):
+    for data in (moved, faulty, blind):
         path = folder / f"{data['name']}.yaml"
         path.write_text(yaml.safe_dump(data, sort_keys=False))
         out[data["name"]] = path
