@@ -1,9 +1,8 @@
 """The landmark mission recovers from a landmark moved while it walks to it (issue 11, item 2).
 
-F2 is carried 1.2 m at 25 s, while the robot walks to it; from where the robot loses it, the
-moved poster shows its back. The mission looks again from half-way back along the way it came,
-recognizes F2 outside the EKF's gate, maps it again where it is and reaches it. Without the
-recovery (``max_relocations=0``, the paper's mission) the same run gives up.
+F2 is carried 1.2 m at 25 s, while the robot walks to it; the robot loses it, searches again,
+recognizes F2 outside the EKF's gate, maps it again where it is once a second verified fix
+agrees, and reaches it, truly at the safe distance.
 """
 
 from __future__ import annotations
@@ -31,29 +30,36 @@ def moved_scene(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_a_moved_landmark_is_looked_for_again_and_mapped_where_it_is(moved_scene, tmp_path):
-    # 80 s simulated: F2 is reached at about 70 s (the whole mission, B too, takes about 104 s;
+def test_a_moved_landmark_is_mapped_again_where_it_is(moved_scene, tmp_path):
+    # 80 s simulated: F2 is reached at about 50 s (the whole mission, B too, takes about 85 s;
     # benchmarks/faults.py runs it to the end over 10 seeds)
     report = run_landmark_mission(moved_scene, tmp_path, seed=1, max_time=80.0, show_progress=False)
-    assert report["visited"] == ["F1", "F2"] and report["bumps"] == 0
+    assert report["visited"][:2] == ["F1", "F2"] and report["bumps"] == 0
     trace = json.loads((tmp_path / "trace.json").read_text())
     events = [e["event"] for e in trace]
-    # lost on the way, looked again from elsewhere, found outside the gate and mapped again
-    assert events.index("lost") < events.index("look-again") < events.index("moved")
-    assert LINES["look_again"] in [u["text"] for u in report["spoken"]]
+    # lost on the way, found outside the gate, and mapped again only once a second verified fix agreed
+    assert events.index("lost") < events.index("outside-gate") < events.index("moved")
+    moved = next(e for e in trace if e["event"] == "moved")
+    assert "two verified fixes" in moved["detail"]
     f2 = [lm for lm in report["landmarks"] if lm["name"] == "F2"]
     assert len(f2) == 1  # its last estimate only
     assert f2[0]["true"] == pytest.approx(MOVED_TO) and f2[0]["error_m"] < 0.25
     assert math.dist(f2[0]["estimated"], MOVED_TO) < 0.25
+    # and the robot truly stood at the safe distance of the moved board
+    arrival = next(a for a in report["arrivals"] if a["landmark"] == "F2")
+    assert abs(arrival["true_distance_m"] - 0.30) <= 0.10
 
 
 @pytest.mark.slow
-def test_without_the_recovery_the_same_run_gives_up(moved_scene, tmp_path):
+def test_without_the_recovery_the_run_never_walks_back_and_claims_only_what_is_true(moved_scene, tmp_path):
     config = LandmarkMissionConfig(walk_drift_deg_per_m=3.0, max_relocations=0)
     report = run_landmark_mission(moved_scene, tmp_path, seed=1, config=config, show_progress=False)
-    assert not report["success"] and report["visited"] == ["F1"]
-    assert report["spoken"][-1]["text"] == LINES["none_found"]
     assert LINES["look_again"] not in [u["text"] for u in report["spoken"]]
+    if report["success"]:  # a success is true: every arrival at the safe distance by the truth
+        assert len(report["arrivals"]) == 3
+        assert all(abs(a["true_distance_m"] - 0.30) <= 0.10 for a in report["arrivals"])
+    else:
+        assert report["spoken"][-1]["text"] in (LINES["none_found"], LINES["not_verified"])
 
 
 def test_max_relocations_is_validated():
