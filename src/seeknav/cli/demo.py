@@ -2,13 +2,17 @@
 
 A NAO trained on images of its landmarks (the scenario's forward and back posters) looks for
 the forward landmarks with Harris-SIFT, turning right 40 degrees between looks; builds the
-line map; locates each recognized landmark with the laser along the camera bearing and
-estimates it with EKF-SLAM; walks to it with the fractional-order heading controller; stops
-at the 30 cm safe distance; after the forward landmarks turns around and walks back to the
-back landmark; and says what it does at every step.
+line map; locates each recognized landmark with the laser along the camera bearing (a fix
+counts only when the laser points within the outline are its board) and estimates it with
+EKF-SLAM, which predicts with the increments of --localization (graph SLAM by default);
+walks to it with the fractional-order heading controller; stops at the 30 cm safe distance,
+recognizes the landmark again and measures the distance to its board with the laser; after
+the forward landmarks turns around and walks back to the back landmark; and says what it
+does at every step, a time limit (--max-time) included.
 
-Writes into DIR: report.json (success, the landmarks found with estimated and true
-positions, the spoken lines with times, path length, simulated and wall time),
+Writes into DIR: report.json (success, status and reason, the landmarks found with estimated
+and true positions, each verified arrival with the laser's and the true distance, the spoken
+lines with times, path length, simulated and wall time),
 trajectory.png (paths, landmarks, covariance ellipses), map.png (the line map over the true
 walls), recognitions/*.png (the matches on each landmark), speech/*.wav (when espeak-ng is
 installed), trace.json (the tick-by-tick trace) and run.mcap (a Foxglove log: scans, poses,

@@ -1,7 +1,7 @@
 """The wheeled robot's find-object mission, as non-blocking ticks.
 
 The robot explores an unknown world by frontier exploration (Yamauchi 1997) on a grid it maps
-from its own odometry poses, looking for a trained object in its camera frames as it goes.
+from its localization's poses, looking for a trained object in its camera frames as it goes.
 A recognition (with an outline and a laser fix) stops the exploration: the robot turns to face
 the object and looks again, frame after frame; the object is *confirmed* when
 ``confirm_count`` recognitions within ``confirm_window`` seconds put it at positions that agree
@@ -19,7 +19,15 @@ The object's outward normal comes from a line fitted to the laser points on its 
 (:func:`board_normal`); the robot plans to the *stand-off pose* ``standoff`` metres in front
 of the object (:func:`standoff_pose`), drives there with the
 :class:`~seeknav.planning.Navigator` (refining the estimate from further sightings on the
-way), turns to face the object and stops. Every stage is spoken.
+way), turns to face the object, recognizes it again and measures the distance to its board
+with the laser: it has arrived only when that is the stand-off distance (within
+``arrival_tolerance``). Every stage is spoken, every ending has a ``reason``.
+
+The robot localizes and maps by :mod:`seeknav.localization` (graph SLAM by default). A laser
+fix counts only when the points within the outline are the object's board
+(:func:`~seeknav.slam.target.verify_board`). Sightings are kept: consistent ones while
+exploring confirm the object, and a sighting with too few inliers or one that does not repeat
+sends the robot closer to look again instead of being given up.
 
 :class:`FindObjectMission` uses only the :class:`~seeknav.robot.Robot` interface, never ground
 truth; each :meth:`FindObjectMission.tick` reads the sensors, decides, commands and returns.

@@ -5,9 +5,18 @@ turns right by ``turn_deg`` and looks again; after a full turn with nothing it g
 landmark recognized (score >= N): it builds the line map of what the laser sees, locates the
 landmark by the laser range along the camera bearing (so only recognized objects become
 landmarks), adds it to EKF-SLAM, and walks to it with the fractional-order heading controller,
-checking that it stays in view, until the safe distance; then it turns right and looks for
-the next. After ``forward_landmarks`` forward landmarks it turns around and walks back to a
-back landmark. Every action is spoken.
+checking that it stays in view, until the safe distance; there it recognizes the landmark
+again and measures the distance to its board with the laser, and has arrived only when that is
+the safe distance (within ``arrival_tolerance``); then it turns right and looks for the next.
+After ``forward_landmarks`` forward landmarks it turns around and walks back to a back
+landmark. Every action is spoken, every ending (a time limit too, :meth:`LandmarkMission.abort`)
+has its line and a ``reason``.
+
+EKF-SLAM predicts with the increments of a localizer of :mod:`seeknav.localization` (graph
+SLAM by default), so the walk's heading drift is measured by the laser, not only modelled. A
+laser fix counts only when the points within the outline's bearings are the landmark's board
+(:func:`~seeknav.slam.target.verify_board`: an occluder before part of it is left out, one
+before all of it or a return from behind it is rejected, and the trace says so).
 
 Broken sensor data is waited out, never taken for an answer: a camera frame that cannot show
 anything (black or overexposed: nearly every pixel clipped at 0 or 255) is skipped rather than
