@@ -8,7 +8,8 @@ object in its camera frames, confirms it over several frames, locates it with th
 (range along the camera bearing) and by DLT triangulation from two or more views, plans to a
 stand-off pose in front of it (along the normal of its board, as the laser sees it), drives
 there, recognizes it again and measures its distance to the board with the laser (success
-needs the stand-off distance within 0.1 m), and says what it does at every stage, a time limit (--max-time) included.
+needs the stand-off distance within 0.1 m), and says what it does at every stage, a time
+limit (--max-time) included.
 
 Writes into DIR: report.json (success, the object's estimated and true position, the final
 true distance from the robot's centre to the object's centre and the clearance between the
