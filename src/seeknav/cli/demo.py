@@ -2,13 +2,17 @@
 
 A NAO trained on images of its landmarks (the scenario's forward and back posters) looks for
 the forward landmarks with Harris-SIFT, turning right 40 degrees between looks; builds the
-line map; locates each recognized landmark with the laser along the camera bearing and
-estimates it with EKF-SLAM; walks to it with the fractional-order heading controller; stops
-at the 30 cm safe distance; after the forward landmarks turns around and walks back to the
-back landmark; and says what it does at every step.
+line map; locates each recognized landmark with the laser along the camera bearing (a fix
+counts only when the laser points within the outline are its board) and estimates it with
+EKF-SLAM, which predicts with the increments of --localization (graph SLAM by default);
+walks to it with the fractional-order heading controller; stops at the 30 cm safe distance,
+recognizes the landmark again and measures the distance to its board with the laser; after
+the forward landmarks turns around and walks back to the back landmark; and says what it
+does at every step, a time limit (--max-time) included.
 
-Writes into DIR: report.json (success, the landmarks found with estimated and true
-positions, the spoken lines with times, path length, simulated and wall time),
+Writes into DIR: report.json (success, status and reason, the landmarks found with estimated
+and true positions, each verified arrival with the laser's and the true distance, the spoken
+lines with times, path length, simulated and wall time),
 trajectory.png (paths, landmarks, covariance ellipses), map.png (the line map over the true
 walls), recognitions/*.png (the matches on each landmark), speech/*.wav (when espeak-ng is
 installed), trace.json (the tick-by-tick trace) and run.mcap (a Foxglove log: scans, poses,
@@ -30,7 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from seeknav.cli.common import (
-    add_json, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+    add_json, add_localization, add_out, add_seed, count_in, describe, ensure_out_dir, number_in, print_json, progress,
+    slam_method_of,
 )
 from seeknav.cli.runs import InterruptibleRun, exit_status
 
@@ -48,6 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--min-score", type=count_in(1, 100_000), default=5, help="matches that make a landmark recognized, N (default 5)")
     p.add_argument("--forward-landmarks", type=count_in(0, 100), default=2, help="forward landmarks before going back, T2 (default 2)")
     p.add_argument("--max-time", type=number_in(0.0, 86400.0, lo_open=True), default=400.0, metavar="S", help="simulated seconds at most (default 400)")
+    add_localization(p, "slam", what=" (the motion EKF-SLAM predicts with)")
     p.add_argument("--aloud", action="store_true", help="also speak aloud when a sound device exists")
     p.add_argument("--quiet", action="store_true", help="do not echo the spoken lines")
     add_json(p)
@@ -142,8 +148,7 @@ def run_landmark_mission(
         if mission.status == "running" and run.stop_requested:
             mission.trace.append(TraceEvent(sim.time, mission.state, "interrupted", "SIGINT"))
         elif mission.status == "running":
-            mission.status = "failed"
-            mission.trace.append(TraceEvent(sim.time, mission.state, "timeout", f"{max_time:g} s"))
+            mission.abort(f"time limit {max_time:g} s")
 
         # ---------------------------------------------------------------- report and pictures
         world = sim.world  # where the landmarks are now (a fault may have moved one)
@@ -180,13 +185,16 @@ def run_landmark_mission(
             picture = draw_matches(world.poster(name).texture, s.image, pa, pb, outline_b=s.detection.outline)
             with atomic_path(recog_dir / f"{name}.png") as tmp:
                 cv2.imwrite(str(tmp), picture)
+        arrivals = _with_truth(mission.arrivals, sim, world)
         report = {
             "scenario": scenario.name,
             "seed": run_seed,
             "method": method,
             "success": mission.status == "succeeded",
             "status": mission.status,
+            "reason": mission.reason,
             "mission_state": mission.state,
+            "arrivals": arrivals,
             "landmarks": found,
             "visited": list(mission.visited),
             "spoken": [u.as_dict() for u in speaker.log],
@@ -206,11 +214,31 @@ def run_landmark_mission(
         }
         if mission.status == "running":  # interrupted: the mission neither succeeded nor failed
             del report["status"]
+            report["reason"] = "interrupted"
         run.finish(report, done={"simulated_s": report["simulated_s"], "visited": report["visited"],
                                  "mission_state": mission.state, "trace_events": len(mission.trace)})
         write_json_atomic(out / "trace.json", [e.as_dict() for e in mission.trace])
         write_json_atomic(out / "report.json", report)
     return report
+
+
+def _with_truth(arrivals: list[dict[str, Any]], sim: Any, world: Any) -> list[dict[str, Any]]:
+    """Each verified arrival with the robot's true distance then to the landmark's centre
+    (``true_distance_m``, evaluation only: the simulator's ground truth)."""
+    import math
+
+    import numpy as np
+
+    truth = sim.truth.trajectory()
+    stamps = np.array([s.stamp for s in truth])
+    out = []
+    for a in arrivals:
+        entry = dict(a)
+        if stamps.size:
+            pose = truth[int(np.argmin(np.abs(stamps - a["t"])))].map_T_base
+            entry["true_distance_m"] = round(math.dist((pose.x, pose.y), world.poster(a["landmark"]).center[:2]), 3)
+        out.append(entry)
+    return out
 
 
 def _check_options(args: argparse.Namespace, total_landmarks: int) -> None:
@@ -243,7 +271,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     config = LandmarkMissionConfig(turn_deg=args.turn_deg, safe_distance=args.safe_distance,
                                    min_score=args.min_score, forward_landmarks=args.forward_landmarks,
-                                   walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m)
+                                   walk_drift_deg_per_m=scenario.robot.walk.drift_deg_per_m,
+                                   localization=args.localization, slam_method=slam_method_of(args))
     echo = None if (args.json or args.quiet) else print
     report = run_landmark_mission(args.scenario, Path(args.out), seed=args.seed, method=args.method, config=config,
                                   max_time=args.max_time, aloud=args.aloud, echo=echo)

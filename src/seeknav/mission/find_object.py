@@ -1,7 +1,7 @@
 """The wheeled robot's find-object mission, as non-blocking ticks.
 
 The robot explores an unknown world by frontier exploration (Yamauchi 1997) on a grid it maps
-from its own odometry poses, looking for a trained object in its camera frames as it goes.
+from its localization's poses, looking for a trained object in its camera frames as it goes.
 A recognition (with an outline and a laser fix) stops the exploration: the robot turns to face
 the object and looks again, frame after frame; the object is *confirmed* when
 ``confirm_count`` recognitions within ``confirm_window`` seconds put it at positions that agree
@@ -19,7 +19,15 @@ The object's outward normal comes from a line fitted to the laser points on its 
 (:func:`board_normal`); the robot plans to the *stand-off pose* ``standoff`` metres in front
 of the object (:func:`standoff_pose`), drives there with the
 :class:`~seeknav.planning.Navigator` (refining the estimate from further sightings on the
-way), turns to face the object and stops. Every stage is spoken.
+way), turns to face the object, recognizes it again and measures the distance to its board
+with the laser: it has arrived only when that is the stand-off distance (within
+``arrival_tolerance``). Every stage is spoken, every ending has a ``reason``.
+
+The robot localizes and maps by :mod:`seeknav.localization` (graph SLAM by default). A laser
+fix counts only when the points within the outline are the object's board
+(:func:`~seeknav.slam.target.verify_board`). Sightings are kept: consistent ones while
+exploring confirm the object, and a sighting with too few inliers or one that does not repeat
+sends the robot closer to look again instead of being given up.
 
 :class:`FindObjectMission` uses only the :class:`~seeknav.robot.Robot` interface, never ground
 truth; each :meth:`FindObjectMission.tick` reads the sensors, decides, commands and returns.
@@ -47,12 +55,12 @@ from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.mission.speech import TextSpeaker
 from seeknav.planning import INSCRIBED, Costmap, CostmapParams, ExplorationParams, FrontierExplorer, Navigator
 from seeknav.planning import NavigatorParams
-from seeknav.planning.drive import OdometryLocalizer
-from seeknav.robot import CameraFrame, Robot
+from seeknav.localization import make_localizer, watch_slip
+from seeknav.robot import CameraFrame, Robot, bumped
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.errors import DegenerateGeometry, TargetNotLocalized
-from seeknav.slam.target import LocatedTarget, locate_target
+from seeknav.slam.target import LocatedTarget, locate_target, verify_board
 from seeknav.slam.triangulation import Triangulation, triangulate_dlt
 from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
@@ -79,6 +87,8 @@ LINES = {
     "arrived": "Arrived.",
     "not_found": "Object not found.",
     "unreachable": "I cannot reach the object.",
+    "not_verified": "I cannot confirm the object.",
+    "timeout": "Time is up, stopping.",
 }
 """What the robot says at each stage."""
 
@@ -96,6 +106,12 @@ class FindObjectConfig:
         Seconds between two recognitions while driving to the object.
     min_inliers
         Homography inliers a recognition needs on top of the recognizer's score.
+    weak_inliers, closer_distance, closer_timeout, max_closer
+        A recognition with a verified laser fix but fewer than ``min_inliers`` inliers (at
+        least ``weak_inliers``), or a sighting that does not repeat, farther than
+        ``closer_distance`` metres: the robot drives to ``closer_distance`` from it (for at
+        most ``closer_timeout`` seconds), where the object shows more inliers, and looks again,
+        ``max_closer`` times per place, instead of giving it up.
     max_range
         Laser fixes farther than this (metres) are ignored.
     confirm_count, confirm_window, agree_radius
@@ -105,8 +121,9 @@ class FindObjectConfig:
         Seconds of looking, once facing the object, before an unconfirmed sighting is given up
         and the exploration goes on.
     reject_cooldown
-        After giving up a sighting, recognitions within ``2 * agree_radius`` of it are ignored
-        for this many seconds.
+        After giving up a sighting, recognitions within ``2 * agree_radius`` of it do not stop
+        the exploration again for this many seconds; they are kept, and confirm the object
+        when ``confirm_count`` of them agree.
     face_tolerance, face_turn_rate
         Heading error (rad) that counts as facing the object, and the turn-rate bound (rad/s).
     standoff
@@ -122,6 +139,12 @@ class FindObjectConfig:
         the board ahead (beams within ``creep_half_angle`` of the heading) is ``standoff``
         within ``creep_tolerance`` metres, at most ``creep_speed`` m/s, for at most
         ``creep_timeout`` seconds.
+    arrival_tolerance, arrival_tries
+        At the stand-off pose the robot recognizes the object again and measures its distance
+        to the board with the laser (a verified fix); it has arrived when that is ``standoff``
+        within ``arrival_tolerance`` metres. Otherwise it closes the difference (or backs off a
+        little when it cannot see the object) and measures again, ``arrival_tries`` times at
+        most; then it says it cannot confirm the object and stops.
     retarget_distance
         A refined estimate that moves the stand-off pose by more than this (m) resets the goal.
     min_parallax
@@ -139,6 +162,10 @@ class FindObjectConfig:
     recognition_period: float = 0.6
     approach_recognition_period: float = 1.0
     min_inliers: int = 8
+    weak_inliers: int = 5
+    closer_distance: float = 1.5
+    closer_timeout: float = 25.0
+    max_closer: int = 2
     max_range: float = 4.0
     confirm_count: int = 3
     confirm_window: float = 4.0
@@ -155,6 +182,8 @@ class FindObjectConfig:
     creep_tolerance: float = 0.02
     creep_speed: float = 0.1
     creep_timeout: float = 6.0
+    arrival_tolerance: float = 0.10
+    arrival_tries: int = 4
     retarget_distance: float = 0.12
     min_parallax: float = math.radians(2.0)
     max_triangulation_views: int = 8
@@ -431,13 +460,20 @@ class FindObjectMission(TracedMission):
     initial_pose
         The robot's starting ``map_T_base`` if it is known; by default the map frame is where
         the robot starts.
+    object_width
+        The width of the object's board, metres, when known: a laser fix must then subtend the
+        width the outline has (:func:`~seeknav.slam.target.verify_board`).
+    localization, slam_method
+        How the robot knows where it is (:func:`seeknav.localization.make_localizer`): grid SLAM
+        (``slam``, pose-graph by default, as the wheeled robot it stands for maps and localizes
+        with its laser), ``laser-odometry`` or wheel ``odometry``.
 
     Attributes
     ----------
     status, state
         ``running``/``succeeded``/``failed``, and the state of the state machine
-        (``start``, ``exploring``, ``facing``, ``confirming``, ``approaching``, ``arriving``,
-        ``done``).
+        (``start``, ``exploring``, ``closing``, ``facing``, ``confirming``, ``approaching``,
+        ``arriving``, ``verifying``, ``done``).
     trace
         One :class:`~seeknav.mission.trace.TraceEvent` per state change, recognition and
         utterance.
@@ -461,6 +497,9 @@ class FindObjectMission(TracedMission):
         config: FindObjectConfig | None = None,
         rng: np.random.Generator,
         initial_pose: Pose2 = Pose2(),
+        localization: str = "slam",
+        slam_method: str = "graph",
+        object_width: float | None = None,
     ) -> None:
         if robot.camera is None:
             raise SeeknavError("the find-object mission needs a robot with a camera")
@@ -470,9 +509,20 @@ class FindObjectMission(TracedMission):
         self.speaker = speaker or TextSpeaker()
         self.config = cfg = config or FindObjectConfig()
         self.rng = rng
-        self.localizer = OdometryLocalizer(initial_pose @ robot.odometry().odom_T_base.inverse())
+        self.object_width = object_width
+        self.arrival: dict | None = None
+        self._verify_tries = 0
+        self._verify_frames = 0
+        self._backing_until: float | None = None
+        self._weak: tuple[float, NDArray[np.float64]] | None = None  # the last weak sighting
+        self._closer: list[NDArray[np.float64]] = []  # places driven closer to
+        self._closer_start = 0.0
+        self.localizer = make_localizer(localization, initial_pose @ robot.odometry().odom_T_base.inverse(),
+                                        base_T_laser=robot.base_T_laser, slam_method=slam_method,
+                                        seed=int(rng.integers(2**31)))
         self.explorer = FrontierExplorer(resolution=cfg.map_resolution, costmap=cfg.costmap,
                                          params=cfg.exploration)
+        watch_slip(self.explorer.navigator, self.localizer)
         self.navigator: Navigator | None = None
         self.status: Status = "running"
         self.state = "start"
@@ -520,12 +570,13 @@ class FindObjectMission(TracedMission):
 
     def _sense(self) -> tuple[LaserScan | None, CameraFrame | None, float]:
         od = self.robot.odometry()
-        pose = self.localizer.pose(od.odom_T_base)
+        scan = self.robot.latest_scan()
+        pose = self.localizer.update(scan, od.odom_T_base)
         self._path_length += math.hypot(pose.x - self._pose.x, pose.y - self._pose.y)
         self._pose = pose
         self._odom = od
         self.poses.append((self.robot.now(), pose))
-        return self.robot.latest_scan(), self.robot.latest_image(), od.v
+        return scan, self.robot.latest_image(), od.v
 
     # ------------------------------------------------------------------ helpers
     def _finish(self, status: Status, key: str, reason: str | None = None) -> None:
@@ -540,8 +591,9 @@ class FindObjectMission(TracedMission):
         cfg = self.config
         features = self.extractor.detect_and_describe(frame.image)
         det = self.recognizer.detect_features(features, rng=self.rng)
-        if not det.found or det.outline is None or det.inliers < cfg.min_inliers:
+        if not det.found or det.outline is None or det.inliers < min(cfg.weak_inliers, cfg.min_inliers):
             return None
+        weak = det.inliers < cfg.min_inliers
         if scan is None:
             self._log("no-laser-fix", "no scan")
             return None
@@ -553,9 +605,21 @@ class FindObjectMission(TracedMission):
             return None
         if located.observation.range > cfg.max_range:
             return None
+        check = verify_board(located, frame.camera, scan, base_T_laser=self.robot.base_T_laser,
+                             width=self.object_width)
+        if not check.ok:
+            self._log("fix-rejected", f"{check.reason}: {check.detail}")
+            return None
+        if check.rejected:
+            self._log("occluder-rejected", check.detail)
+        located = check.located
         pose = self._pose
-        ends, _ = scan.points_with_mask()
-        board = (pose @ self.robot.base_T_laser).transform_points(ends[located.beams])
+        if weak:  # seen, but too few inliers to count: a place to look at from closer
+            self._weak = (self.robot.now(), pose.transform_points(located.point[None])[0])
+            self._log("weak-sighting", f"inliers {det.inliers} < {cfg.min_inliers}, "
+                                       f"{located.observation.range:.2f} m away")
+            return None
+        board = pose.transform_points(check.points)
         sighting = ObjectSighting(frame.stamp, pose, det, located, pose.transform_points(located.point[None])[0],
                                   board, frame.image, features)
         self.sightings.append(sighting)
@@ -572,10 +636,14 @@ class FindObjectMission(TracedMission):
         """One tick of ``behaviour`` (explorer or navigator), the stuck correction, the command."""
         nav = self._nav()
         seen = len(nav.stuck_events)
-        tick = behaviour.tick(**self._scan_input(scan))
+        if bumped(self.robot):  # the bumper: what the laser does not see is hit once, not pushed into
+            self._log("bump", "the body touched something: marked as an obstacle, replanning")
+            tick = nav.contact(self.robot.now(), self._pose, forward=self._odom.v >= 0)
+        else:
+            tick = behaviour.tick(**self._scan_input(scan))
         if len(nav.stuck_events) > seen:
             self.localizer.stuck(nav.stuck_events[-1].map_T_base_then, self._odom.odom_T_base)
-            self._log("stuck", "position reset to where the laser stopped changing")
+            self._log("stuck", "the wheels turned while the body stood: marked as an obstacle")
         if tick.status in ("running",):
             self.robot.command_velocity(tick.command.v, tick.command.w)
         else:
@@ -611,13 +679,11 @@ class FindObjectMission(TracedMission):
         return self.status
 
     def abort(self, reason: str) -> None:
-        """End a running mission now (the caller's time limit): failed, with ``reason``."""
+        """End a running mission now (the caller's time limit): failed, with ``reason``, and
+        the robot says so."""
         if self.status == "running":
-            self.robot.stop()
-            self.reason = reason
             self._log("abort", reason)
-            self.status = "failed"
-            self._enter("done")
+            self._finish("failed", "timeout", reason)
 
     def _tick_start(self, scan, frame) -> None:
         self._say("exploring")
@@ -629,15 +695,72 @@ class FindObjectMission(TracedMission):
         if frame is not None and now - self._last_look >= self.config.recognition_period - 1e-9:
             self._last_look = now
             s = self._look(frame, scan)
-            if s is not None and not self._is_rejected(s.position, now):
+            if s is not None:
                 self._integrate(scan)
-                self.robot.stop()
-                self._aim = s.position
-                self._enter("facing")
+                agreeing = self._agreeing(self.sightings, now)
+                if agreeing is not None:  # consistent sightings while exploring confirm it too
+                    self.robot.stop()
+                    self._on_confirmed(agreeing)
+                    return
+                if not self._is_rejected(s.position, now):
+                    self.robot.stop()
+                    self._aim = s.position
+                    self._enter("facing")
+                    return
+            elif self._weak is not None and self._weak[0] >= now - 1e-9 and self._go_closer(self._weak[1]):
                 return
         tick = self._drive(self.explorer, scan)
         if tick.status == "done":
             self._finish("failed", "not_found", "explored without finding the object")
+
+    def _go_closer(self, xy: NDArray[np.float64]) -> bool:
+        """Drive to ``closer_distance`` from a place the object may be (module docs); False
+        when it is near already, was driven to ``max_closer`` times, or no free goal exists."""
+        cfg = self.config
+        here = self._pose.translation
+        away = here - xy
+        d = float(np.linalg.norm(away))
+        tries = sum(1 for p in self._closer if np.linalg.norm(p - xy) < 2 * cfg.agree_radius)
+        if d <= cfg.closer_distance + 0.3 or tries >= cfg.max_closer or self._is_rejected(xy, self.robot.now()):
+            return False
+        nav = Navigator(Costmap(self.map, params=cfg.costmap), planner=self.explorer.navigator.planner,
+                        params=NavigatorParams(goal_tolerance=0.15))
+        for r in (cfg.closer_distance, cfg.closer_distance + 0.3, cfg.closer_distance - 0.3):
+            goal = xy + away / d * r
+            if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED:
+                break
+        else:
+            return False
+        self._closer.append(np.array(xy, dtype=float))
+        watch_slip(nav, self.localizer)
+        nav.set_goal(goal, now=self.robot.now())
+        self.navigator = nav
+        self._aim = np.array(xy, dtype=float)
+        self._closer_start = self.robot.now()
+        self._log("closer", f"to ({goal[0]:.2f}, {goal[1]:.2f}), {cfg.closer_distance:.1f} m from a sighting "
+                            f"{d:.2f} m away")
+        self.robot.stop()
+        self._enter("closing")
+        return True
+
+    def _tick_closing(self, scan, frame) -> None:
+        """Drive closer to a sighting, then face it and look again."""
+        self._integrate(scan)
+        assert self.navigator is not None
+        tick = self._drive(self.navigator, scan)
+        if tick.status == "running" and self.robot.now() - self._closer_start <= self.config.closer_timeout:
+            return
+        self.robot.stop()
+        self.navigator = None
+        self.explorer.navigator.motion_check.reset()
+        self._enter("facing")
+
+    def _agreeing(self, sightings: Sequence[ObjectSighting], now: float) -> list[ObjectSighting] | None:
+        """The recent sightings that confirm the object (:func:`confirm_sightings`), or ``None``."""
+        cfg = self.config
+        ok = confirm_sightings([x.stamp for x in sightings], [x.position for x in sightings], now=now,
+                               count=cfg.confirm_count, window=cfg.confirm_window, radius=cfg.agree_radius)
+        return None if ok is None else [sightings[i] for i in ok]
 
     def _is_rejected(self, xy: NDArray[np.float64], now: float) -> bool:
         r = 2.0 * self.config.agree_radius
@@ -660,13 +783,13 @@ class FindObjectMission(TracedMission):
         if frame is not None:
             s = self._look(frame, scan)
             if s is not None:
-                recent = [x for x in self.sightings if x.stamp >= self._look_start - 1e-9]
-                ok = confirm_sightings([x.stamp for x in recent], [x.position for x in recent], now=now,
-                                       count=cfg.confirm_count, window=cfg.confirm_window, radius=cfg.agree_radius)
-                if ok is not None:
-                    self._on_confirmed([recent[i] for i in ok])
+                agreeing = self._agreeing(self.sightings, now)
+                if agreeing is not None:
+                    self._on_confirmed(agreeing)
                     return
         if now - self._look_start > cfg.confirm_timeout:
+            if self._go_closer(self._aim):
+                return
             self._rejected.append((now, self._aim))
             self._log("unconfirmed", "the sighting did not repeat; exploring on")
             self.explorer.navigator.motion_check.reset()
@@ -687,6 +810,7 @@ class FindObjectMission(TracedMission):
                              f"{len(agreeing)} fixes")
         self.navigator = Navigator(Costmap(self.map, params=cfg.costmap), planner=self.explorer.navigator.planner,
                                    params=NavigatorParams(goal_tolerance=cfg.goal_tolerance))
+        watch_slip(self.navigator, self.localizer)
         self._candidates = self._standoffs()
         self._say("going")
         self._next_goal()
@@ -765,14 +889,67 @@ class FindObjectMission(TracedMission):
         ahead = range_ahead(scan, base_T_laser=self.robot.base_T_laser, half_angle=cfg.creep_half_angle)
         now = self.robot.now()
         if ahead is None or now - self._creep_start > cfg.creep_timeout:
-            self._finish("succeeded", "arrived")
+            self._begin_verify()
             return
         error = ahead - cfg.standoff
         if abs(error) <= cfg.creep_tolerance or (error > 0 and ahead < cfg.robot_radius + cfg.clearance):
-            self._finish("succeeded", "arrived")
+            self._begin_verify()
             return
         v = float(np.clip(0.8 * error, -cfg.creep_speed, cfg.creep_speed))
         self.robot.command_velocity(math.copysign(max(abs(v), 0.03), v), 0.0)
+
+    def _begin_verify(self) -> None:
+        self.robot.stop()
+        self._verify_frames = 0
+        self._enter("verifying")
+
+    def _tick_verifying(self, scan, frame) -> None:
+        """At the stand-off pose: recognize the object again and measure the distance to its
+        board with the laser (a verified fix); arrived when that is the stand-off distance."""
+        cfg = self.config
+        self._integrate(scan)
+        if self._backing_until is not None:  # backing off to see more of the object
+            if self.robot.now() < self._backing_until:
+                self.robot.command_velocity(-0.05, 0.0)
+                return
+            self.robot.stop()
+            self._backing_until = None
+            self._verify_frames = 0
+        if frame is None:
+            return
+        self._verify_frames += 1
+        if self._verify_frames < 2:  # let the image settle
+            return
+        s = self._look(frame, scan)
+        if s is None and self._verify_frames < 6:
+            return  # a few frames to recognize it in
+        self._verify_tries += 1
+        if s is None:
+            if self._verify_tries >= cfg.arrival_tries:
+                self._finish("failed", "not_verified", "at the stand-off pose the object is not recognized with a "
+                                                       "verified laser fix")
+                return
+            self._log("verify", "the object is not seen from here; backing off to look again")
+            self._backing_until = self.robot.now() + 2.0
+            return
+        measured = s.located.observation.range
+        off = float(np.linalg.norm(s.position - self.estimate)) if self.estimate is not None else 0.0
+        error = measured - cfg.standoff
+        if abs(error) <= cfg.arrival_tolerance:
+            self.arrival = {"laser_distance_m": round(measured, 3), "from_estimate_m": round(off, 3),
+                            "inliers": int(s.detection.inliers)}
+            self._log("arrival-verified", f"the object is recognized {measured:.2f} m away by the laser")
+            self._finish("succeeded", "arrived", f"arrived: the object recognized again, its board {measured:.2f} m "
+                                                 f"away by the laser")
+            return
+        if self._verify_tries >= cfg.arrival_tries:
+            self._finish("failed", "not_verified", f"the laser puts the object's board {measured:.2f} m away, not "
+                                                   f"{cfg.standoff:.2f}")
+            return
+        self._log("verify", f"the laser puts the object's board {measured:.2f} m away: closing {error:+.2f} m")
+        self.estimate = s.position
+        self._creep_start = None
+        self._enter("arriving")
 
     # ------------------------------------------------------------------ results
     def triangulation(self) -> Triangulation | None:
@@ -793,6 +970,7 @@ class FindObjectMission(TracedMission):
         out: dict = {
             "status": self.status,
             "reason": self.reason,
+            "arrival": self.arrival,
             "laser_estimate": None if self.estimate is None else r4(self.estimate),
             "triangulated_estimate": None if tri is None else r4(tri.point),
             "triangulation": None if tri is None else {
