@@ -44,9 +44,10 @@ Memory: the maps are copy-on-write tiles of one pool (:mod:`seeknav.slam.rbpf_ma
 resampling copies tile tables only, and a step copies only the tiles its scan touches. The
 particles' trajectories are a tree (one node of ``pose + parent`` per particle and step,
 32 bytes; resampled particles share their ancestry), so a trajectory costs no copy either.
-Scans skipped by the motion thresholds (or with no valid beam) are not filtered: their pose
-is the pose of the last filter step composed with the odometry since then, and they are not
-traced into the map (as in GMapping).
+Scans skipped by the motion thresholds (or with no valid beam) are not filtered and not
+traced into the map (as in GMapping); their pose is the pose of the last filter step composed
+with the odometry since then, refined by a match against the best particle's map
+(``refine_skipped``; a scan with no valid beam keeps the odometry's).
 
 The best particle, whose trajectory and map :meth:`RbpfSlam.trajectory` and
 :meth:`RbpfSlam.grid` give, is the one with the largest accumulated log-weight (GMapping's
@@ -92,6 +93,13 @@ class RbpfOptions:
         Map cell size, metres [delta].
     tile_size
         Cells per side of the copy-on-write map tiles (a power of two).
+    refine_skipped
+        A scan the motion thresholds leave unfiltered gets the pose of a match against the best
+        particle's map (the proposal's mean from the odometry since the last step), not the
+        odometry alone; it is still not traced into any map. Between filter steps the robot
+        moves up to ``linear_update`` and turns up to ``angular_update``, and wheel odometry
+        errs most in the turns: on the raw Intel log this halves the rotational error of the
+        scans between steps.
     linear_update, angular_update
         A filter step is taken once the odometry moved this far (metres) or turned this much
         (radians) since the last step [linearUpdate, angularUpdate].
@@ -142,6 +150,7 @@ class RbpfOptions:
     particles: int = 30
     resolution: float = 0.05
     tile_size: int = 32
+    refine_skipped: bool = True
     linear_update: float = 0.5
     angular_update: float = 0.25
     trans_noise_per_trans: float = 0.1
@@ -710,7 +719,8 @@ class RbpfSlam:
         if not moved or match_pts.shape[0] == 0:
             if match_pts.shape[0] == 0:
                 self._scans_without_beams += 1
-            return self._attach(odom_T_base, self._last_odom)
+                return self._attach(odom_T_base, self._last_odom)
+            return self._attach(odom_T_base, self._last_odom, refine=(match_pts, match_dirs) if o.refine_skipped else None)
         self._step(index, u, match_pts, match_dirs, trace_pts, trace_hit)
         self._last_odom = odom_T_base
         return self._attach(odom_T_base, odom_T_base)
@@ -828,16 +838,48 @@ class RbpfSlam:
         self._add_nodes()
         self._steps.append(RbpfStep(index, neff, bool(resampled), int(matched.sum())))
 
-    def _attach(self, odom_T_base: Pose2, step_odom: Pose2, *, first: bool = False) -> Pose2:
-        """Record the scan as the last step's pose composed with the odometry since then."""
+    def _attach(self, odom_T_base: Pose2, step_odom: Pose2, *, first: bool = False, refine=None) -> Pose2:
+        """Record the scan as the last step's pose composed with the odometry since then; with
+        ``refine`` (its matching beams) that pose is refined by a match against the best
+        particle's map first (the scan is not traced into any map)."""
         offset = step_odom.between(odom_T_base)
         if first or self._last_odom is None:
             self._step_of_scan.append(-1)
             self._offset_of_scan.append(tuple(odom_T_base.as_array()))
             return odom_T_base
+        best = self._best()
+        base = Pose2.from_array(self._poses[best])
+        if refine is not None:
+            offset = base.between(self._refine(best, base @ offset, offset, *refine))
         self._step_of_scan.append(len(self._steps) - 1)
         self._offset_of_scan.append(tuple(offset.as_array()))
-        return Pose2.from_array(self._poses[self._best()]) @ offset
+        return base @ offset
+
+    def _refine(self, particle: int, predicted: Pose2, u: Pose2, match_pts, match_dirs) -> Pose2:
+        """The scan-matched pose of a scan that the motion thresholds leave unfiltered: the
+        proposal's mean (its mode's neighbourhood, no sample drawn) on one particle's map,
+        with the odometry since the last step as the prior; the prediction when the scan
+        does not match."""
+        o = self.options
+        dist, rot = math.hypot(u.x, u.y), abs(u.theta)
+        sd_xy = o.trans_noise_per_trans * dist + o.trans_noise_per_rot * rot
+        sd_th = o.rot_noise_per_trans * dist + o.rot_noise_per_rot * rot
+        motion = np.maximum(np.array([sd_xy, sd_xy, sd_th]), [0.01, 0.01, 0.005])
+        pred = np.array([predicted.as_array()])
+        out_pose, loglik, matched = np.empty((1, 3)), np.empty(1), np.zeros(1, dtype=np.bool_)
+        maps = self._maps
+        res = o.resolution
+        _propose(
+            maps.pool, maps.table[particle:particle + 1], maps.shift, maps.origin[0], maps.origin[1], res,
+            self._l_occ, self._mount, np.ascontiguousarray(match_pts[:, 0]), np.ascontiguousarray(match_pts[:, 1]),
+            np.ascontiguousarray(match_dirs[:, 0]), np.ascontiguousarray(match_dirs[:, 1]),
+            _FREE_DELTA * res, o.kernel_size, 0.5 / o.likelihood_sigma**2,
+            -0.5 * ((o.kernel_size + 1) * res / o.likelihood_sigma) ** 2,
+            pred, pred.copy(), motion, o.linear_step, o.angular_step, o.match_iterations,
+            max(1, int(math.ceil(o.min_match_fraction * match_pts.shape[0]))),
+            o.proposal_step_xy or res, o.proposal_step_theta, np.zeros((1, 3)), out_pose, loglik, matched,
+        )
+        return Pose2.from_array(out_pose[0]) if matched[0] else predicted
 
     def _best(self) -> int:
         return int(np.argmax(self._acc))
