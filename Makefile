@@ -47,7 +47,7 @@ test: install
 bench: install
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	cd benchmarks && for b in bench_raycast bench_render homography scan_matching posegraph slam \
-	    ekf_consistency fractional_control planning urg_stream missions find_object faults memory nodes; do \
+	    slam_ground_truth ekf_consistency fractional_control planning urg_stream missions find_object faults memory nodes; do \
 	  echo "== $$b"; ../$(BIN)/python $$b.py || exit 1; done
 
 clean:
