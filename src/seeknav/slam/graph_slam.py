@@ -20,16 +20,23 @@ a robust GTSAM back end.
 3. **Loop closure.** Keyframes older than the local submap whose estimated position lies
    within a radius (the pose uncertainty of the front end, which grows with the distance
    travelled since the last accepted closure, plus the typical range of the scans) are
-   candidates. The newest keyframes (a query cloud) are matched against the candidate's
-   neighbourhood by an exact branch-and-bound correlative search over that uncertainty
-   window (Hess et al. 2016, section V) on a likelihood field of the candidate's points and
+   candidates. Each candidate has its own search window: the uncertainty that separates it
+   from the newest keyframe in the graph, which grows with the travel since a closure that
+   ties the trajectory to the candidate's part of the map (a closure inside a room does not
+   narrow the window for places left long ago). The newest keyframes (a query cloud) are
+   matched against the candidate's neighbourhood by an exact branch-and-bound correlative
+   search over that window (Hess et al. 2016, section V) on a likelihood field of the candidate's points and
    of the surfaces between them, refined by point-to-line Gauss-Newton, and accepted only
    when the match is strict: a high correlative score, a large fraction of query points on
    the candidate's surfaces, enough of them, a small covariance in every direction, and a
    refinement that stays where the search put it. Score and fraction count against the
    query points that the candidate's scans could have seen (on a beam with a return, not
    behind it), so that a partial overlap (a large hall entered from elsewhere) is judged by
-   what overlaps.
+   what overlaps. A weak verified closure that would move the map waits for a second,
+   independent match (a later query matched where it says the robot is, or another closure
+   that implies the same correction) and is dropped without one: a single weak match in a
+   large window may be an alias (Olson 2009 groups closures by their pairwise consistency for
+   the same reason).
 4. **Back end.** Each accepted closure adds an edge and the graph is optimized with
    :func:`seeknav.slam.posegraph.optimize` (GTSAM Levenberg-Marquardt) with a robust kernel on
    the loop edges: graduated non-convexity by default, or dynamic covariance scaling, so one
