@@ -35,8 +35,9 @@ a robust GTSAM back end.
    what overlaps. A weak verified closure that would move the map waits for a second,
    independent match (a later query matched where it says the robot is, or another closure
    that implies the same correction) and is dropped without one: a single weak match in a
-   large window may be an alias (Olson 2009 groups closures by their pairwise consistency for
-   the same reason).
+   large window may be an alias (the pairwise-consistency idea of E. Olson's single-cluster
+   graph partitioning, "Recognizing places using spectrally clustered local matches", Robotics
+   and Autonomous Systems 57(12), 2009).
 4. **Back end.** Each accepted closure adds an edge and the graph is optimized with
    :func:`seeknav.slam.posegraph.optimize` (GTSAM Levenberg-Marquardt) with a robust kernel on
    the loop edges: graduated non-convexity by default, or dynamic covariance scaling, so one
