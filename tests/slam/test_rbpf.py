@@ -111,7 +111,10 @@ def test_trajectory_error_is_well_below_the_odometry_error(world, filtered):
     assert e_est.mean() < 0.25 * e_odom.mean()
     assert e_est.max() < 0.35 * e_odom.max()
     heading = np.array([abs(math.remainder(t.theta - e.theta, 2 * math.pi)) for t, e in zip(truth, est)])
-    assert np.degrees(heading.max()) < 3.0
+    # (the scans between filter steps are matched on the best particle's map: a few of them, seeing
+    # one wall of the 4 m scanner's room, turn up to 4 degrees; on the raw Intel log the matching
+    # takes the mean rotational error from 1.39 to 0.55 degrees)
+    assert np.degrees(heading.mean()) < 0.8 and np.degrees(heading.max()) < 5.0
 
 
 def test_the_best_map_lies_on_the_walls(filtered):
@@ -122,15 +125,35 @@ def test_the_best_map_lies_on_the_walls(filtered):
     assert np.mean(d < 0.15) > 0.9
 
 
-def test_skipped_scans_follow_the_odometry_from_the_last_step(world, filtered):
+def test_skipped_scans_follow_the_odometry_from_the_last_step(world):
     truth, scans, odom = world
-    est = filtered.trajectory()
-    steps = [s.scan_index for s in filtered.steps]
+    plain = run(scans, odom, particles=20, refine_skipped=False)
+    est = plain.trajectory()
+    steps = [s.scan_index for s in plain.steps]
     assert 10 < len(steps) < len(scans) / 3  # the motion thresholds skip most scans
     k, i = steps[5], steps[5] + 1
     assert i not in steps
     expected = est[k] @ odom[k].between(odom[i])
     assert est[i].is_close(expected, atol=1e-9)
+
+
+def test_skipped_scans_matched_on_the_map_are_nearer_the_truth_than_the_odometry(world, filtered):
+    # each skipped scan relative to its filter step: the odometry's increment against the matched one
+    truth, scans, odom = world
+    est = filtered.trajectory()
+    steps = [s.scan_index for s in filtered.steps]
+    step_of = np.searchsorted(steps, np.arange(len(scans)), side="right") - 1
+    by_odom, by_match = [], []
+    for i in range(len(scans)):
+        k = steps[step_of[i]]
+        if i == k:
+            continue
+        true_rel = truth[k].between(truth[i])
+        by_odom.append(true_rel.between(odom[k].between(odom[i])))
+        by_match.append(true_rel.between(est[k].between(est[i])))
+    turn = lambda errs: np.mean([abs(e.theta) for e in errs])  # noqa: E731
+    assert len(by_match) > len(scans) / 2
+    assert turn(by_match) < 0.7 * turn(by_odom)
 
 
 # --------------------------------------------------------------------------- resampling
