@@ -148,8 +148,9 @@ class SlamLocalizer(ScanLocalizer):
             out.update(particles=self.slam.options.particles, filter_steps=len(steps),
                        resamplings=sum(1 for s in steps if s.resampled))
         else:
-            out.update(keyframes=self.slam.keyframe_count,
-                       loop_closures_accepted=sum(1 for c in self.slam.loop_closures if c.accepted))
+            stats = self.slam.stats  # closures that became edges (verified ones may wait, then be dropped)
+            out.update(keyframes=self.slam.keyframe_count, loop_closures_accepted=stats["loop_accepted"],
+                       loop_closures_tried=stats["loop_attempts"])
         return out
 
 
