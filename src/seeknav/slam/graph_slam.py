@@ -727,14 +727,6 @@ class _Keyframe:
 
 
 @dataclass(slots=True)
-class _Waiting:
-    """A verified closure that would move the map, waiting for corroboration."""
-
-    result: LoopClosure
-    path: float  # path length at its new keyframe
-
-
-@dataclass(slots=True)
 class _Stats:
     scans: int = 0
     keyframes: int = 0
@@ -798,8 +790,7 @@ class GraphSlam:
         self._prev_stamp: float | None = None
         self._since_keyframe = (0.0, 0.0)
         self._path_length = 0.0
-        self._closure_old: list[int] = []  # accepted closures: the old keyframe ...
-        self._closure_new_path: list[float] = []  # ... and the path length at the new one
+        self._closures: list[tuple[int, int]] = []  # (old, new) keyframes of the closures that became edges
         self._submap: _Cloud | None = None
         self._submap_field: tuple | None = None
         self._grid: OccupancyGrid | None = None
@@ -815,7 +806,7 @@ class GraphSlam:
         self._field_cache: dict[int, tuple[int, _Cloud, tuple]] = {}
         self.loop_closures: list[LoopClosure] = []
         self.closure_log: list[tuple[int, int, str]] = []  # (i, j, fate) of every verified closure
-        self._unconfirmed: list[_Waiting] = []  # verified closures that would move the map, waiting
+        self._unconfirmed: list[LoopClosure] = []  # verified closures that would move the map, waiting
         self._stats = _Stats()
 
     # ------------------------------------------------------------------ public views
@@ -1239,11 +1230,12 @@ class GraphSlam:
         ties closely is searched in a small window, where a large one would let aliases in.
         """
         o = self.options
-        path_k = np.array([self._keyframes[i].path_length for i in ids], dtype=float)
+        kf = self._keyframes
+        path_k = np.array([kf[i].path_length for i in ids], dtype=float)
         since = path_j - path_k
-        if self._closure_old:
-            old_path = np.array([self._keyframes[i].path_length for i in self._closure_old], dtype=float)
-            new_path = np.asarray(self._closure_new_path, dtype=float)
+        if self._closures:
+            old_path = np.array([kf[i].path_length for i, _ in self._closures], dtype=float)
+            new_path = np.array([kf[j].path_length for _, j in self._closures], dtype=float)
             through = np.maximum((path_j - new_path)[None, :], np.abs(old_path[None, :] - path_k[:, None]))
             since = np.minimum(since, through.min(axis=1))
         return (np.minimum(o.loop_max_window_xy, o.loop_window_xy + o.loop_window_growth_xy * since),
@@ -1254,7 +1246,7 @@ class GraphSlam:
         candidates are looked for within it (plus the overlap distance) even where the graph
         ties them more closely, since where the graph is wrong the candidate is too."""
         o = self.options
-        since = path_j - (self._closure_new_path[-1] if self._closure_new_path else 0.0)
+        since = path_j - (self._keyframes[self._closures[-1][1]].path_length if self._closures else 0.0)
         return min(o.loop_max_window_xy, o.loop_window_xy + o.loop_window_growth_xy * since)
 
     def _close_loops(self) -> None:
@@ -1307,59 +1299,66 @@ class GraphSlam:
             query_parts.append(cur.between(self._graph.nodes[k]).transform_points(near.astype(np.float64)))
         query_full = np.vstack(query_parts) if query_parts else np.zeros((0, 2))
         query = _voxel(query_full, o.loop_query_spacing)
-        urgent = False
         self._expire_unconfirmed(path_j)
         urgent = self._corroborate(j, query, cur, path_j)
         for i in chosen:
-            result = self._verify(i, j, query, cur, *windows[i])
-            self.loop_closures.append(result)
-            self._stats.loop_attempts += 1
+            result = self._attempt(i, j, query, cur, *windows[i])
             if not result.accepted:
-                self._stats.loop_rejected[result.reason] = self._stats.loop_rejected.get(result.reason, 0) + 1
                 continue
             r = result.i_T_j.between(self._graph.nodes[i].between(cur))
             e = np.array([r.x, r.y, r.theta])
             moves_map = float(e @ result.information @ e) > _CHI2_3DOF_99
             if not moves_map or result.score >= o.loop_strong_score or o.loop_corroboration == 0:
                 # it agrees with the estimate (it cannot bend the map), or the match is strong
-                self._add_closure(result, path_j, "added")
+                self._add_closure(result, "added")
                 urgent |= moves_map
                 continue
-            agree = [u for u in self._unconfirmed
-                     if self._same_stretch(u.result, result) and self._consistent(u.result, result, u.path, path_j)]
+            agree = [u for u in self._unconfirmed if self._same_stretch(u, result) and self._consistent(u, result)]
             if agree:
                 for u in agree:
                     self._unconfirmed.remove(u)
-                    self._add_closure(u.result, u.path, "corroborated")
-                self._add_closure(result, path_j, "corroborated")
+                    self._add_closure(u, "corroborated")
+                self._add_closure(result, "corroborated")
                 urgent = True
             else:
-                self._unconfirmed.append(_Waiting(result, path_j))
+                self._unconfirmed.append(result)
         if urgent:
             self._pending_urgent = True
             self.optimize()
         else:
             self._maybe_optimize(j)
 
-    def _add_closure(self, result: LoopClosure, path_j: float, fate: str) -> None:
+    def _attempt(self, i: int, j: int, query: NDArray[np.float64], map_T_j: Pose2,
+                 window_xy: float, window_theta: float) -> LoopClosure:
+        """:meth:`_verify` one candidate, recorded in :attr:`loop_closures` and the counts."""
+        result = self._verify(i, j, query, map_T_j, window_xy, window_theta)
+        self.loop_closures.append(result)
+        self._stats.loop_attempts += 1
+        if not result.accepted:
+            self._reject(result.reason)
+        return result
+
+    def _reject(self, reason: str) -> None:
+        self._stats.loop_rejected[reason] = self._stats.loop_rejected.get(reason, 0) + 1
+
+    def _add_closure(self, result: LoopClosure, fate: str) -> None:
         """Make a verified closure an edge of the graph."""
         self._graph.add_edge(result.i, result.j, result.i_T_j, result.information)
         self._stats.loop_accepted += 1
         self._stats.loop_fates[fate] = self._stats.loop_fates.get(fate, 0) + 1
         self.closure_log.append((result.i, result.j, fate))
         self._pending += 1
-        self._closure_old.append(result.i)
-        self._closure_new_path.append(path_j)
+        self._closures.append((result.i, result.j))
 
     def _expire_unconfirmed(self, path_j: float) -> None:
         """Drop the closures that waited ``loop_corroboration`` metres for a second match in vain."""
         keep = []
         for u in self._unconfirmed:
-            if path_j - u.path <= self.options.loop_corroboration:
+            if path_j - self._keyframes[u.j].path_length <= self.options.loop_corroboration:
                 keep.append(u)
             else:
-                self._stats.loop_rejected["uncorroborated"] = self._stats.loop_rejected.get("uncorroborated", 0) + 1
-                self.closure_log.append((u.result.i, u.result.j, "uncorroborated"))
+                self._reject("uncorroborated")
+                self.closure_log.append((u.i, u.j, "uncorroborated"))
         self._unconfirmed = keep
 
     def _corroborate(self, j: int, query: NDArray[np.float64], map_T_j: Pose2, path_j: float) -> bool:
@@ -1370,8 +1369,7 @@ class GraphSlam:
         added."""
         o = self.options
         added = False
-        for u in list(self._unconfirmed):
-            w = u.result
+        for w in list(self._unconfirmed):
             if w.j == j:
                 continue
             nodes = self._graph.nodes
@@ -1384,17 +1382,12 @@ class GraphSlam:
                 continue
             pos = np.array([[nodes[k].x, nodes[k].y] for k in ids])
             i = ids[int(np.argmin(np.hypot(pos[:, 0] - claimed.x, pos[:, 1] - claimed.y)))]
-            result = self._verify(i, j, query, claimed, o.loop_window_xy, o.loop_window_theta)
-            self.loop_closures.append(result)
-            self._stats.loop_attempts += 1
-            if not result.accepted:
-                self._stats.loop_rejected[result.reason] = self._stats.loop_rejected.get(result.reason, 0) + 1
+            result = self._attempt(i, j, query, claimed, o.loop_window_xy, o.loop_window_theta)
+            if not (result.accepted and self._consistent(w, result)):
                 continue
-            if not self._consistent(w, result, u.path, path_j):
-                continue
-            self._unconfirmed.remove(u)
-            self._add_closure(w, u.path, "corroborated")
-            self._add_closure(result, path_j, "corroborated")
+            self._unconfirmed.remove(w)
+            self._add_closure(w, "corroborated")
+            self._add_closure(result, "corroborated")
             added = True
         return added
 
@@ -1405,7 +1398,7 @@ class GraphSlam:
         kf = self._keyframes
         return abs(kf[a.i].path_length - kf[b.i].path_length) <= self.options.loop_corroboration
 
-    def _consistent(self, a: LoopClosure, b: LoopClosure, path_a: float, path_b: float) -> bool:
+    def _consistent(self, a: LoopClosure, b: LoopClosure) -> bool:
         """Whether two verified closures imply the same place for the newer one's keyframe.
 
         ``a`` places its keyframe ``a.j`` on the old map (at ``map_T_i @ i_T_j``); the front end
@@ -1418,7 +1411,7 @@ class GraphSlam:
         via_a = (nodes[a.i] @ a.i_T_j) @ nodes[a.j].between(nodes[b.j])
         via_b = nodes[b.i] @ b.i_T_j
         d = via_a.between(via_b)
-        travel = abs(path_b - path_a)
+        travel = abs(self._keyframes[b.j].path_length - self._keyframes[a.j].path_length)
         return (math.hypot(d.x, d.y) <= o.loop_consistency_xy + o.loop_window_growth_xy * travel
                 and abs(d.theta) <= o.loop_consistency_theta + o.loop_window_growth_theta * travel)
 
