@@ -792,31 +792,13 @@ class RbpfSlam:
         o = self.options
         n = o.particles
         rng = self._rng
-        dist = math.hypot(u.x, u.y)
-        rot = abs(u.theta)
-        sd_xy = o.trans_noise_per_trans * dist + o.trans_noise_per_rot * rot
-        sd_th = o.rot_noise_per_trans * dist + o.rot_noise_per_rot * rot
-        motion = np.array([sd_xy, sd_xy, sd_th])
+        motion = self._motion_sd(u)
         nominal = _compose_rows(self._poses, u.as_array())
         noisy_u = u.as_array() + rng.standard_normal((n, 3)) * motion
         predicted = _compose_rows(self._poses, noisy_u)
         normals = rng.standard_normal((n, 3))
-        out_pose = np.empty((n, 3))
-        loglik = np.empty(n)
-        matched = np.empty(n, dtype=np.bool_)
-        maps = self._maps
-        res = o.resolution
-        min_hits = int(math.ceil(o.min_match_fraction * match_pts.shape[0]))
-        _propose(
-            maps.pool, maps.table, maps.shift, maps.origin[0], maps.origin[1], res, self._l_occ, self._mount,
-            np.ascontiguousarray(match_pts[:, 0]), np.ascontiguousarray(match_pts[:, 1]),
-            np.ascontiguousarray(match_dirs[:, 0]), np.ascontiguousarray(match_dirs[:, 1]),
-            _FREE_DELTA * res, o.kernel_size, 0.5 / o.likelihood_sigma**2,
-            -0.5 * ((o.kernel_size + 1) * res / o.likelihood_sigma) ** 2,
-            predicted, nominal, np.maximum(motion, [0.01, 0.01, 0.005]), o.linear_step, o.angular_step,
-            o.match_iterations, max(1, min_hits), o.proposal_step_xy or res, o.proposal_step_theta,
-            normals, out_pose, loglik, matched,
-        )
+        out_pose, loglik, matched = self._propose(self._maps.table, predicted, nominal, motion, normals,
+                                                  match_pts, match_dirs)
         gain = o.likelihood_gain * loglik
         self._poses = out_pose
         self._acc = self._acc + gain
@@ -860,26 +842,37 @@ class RbpfSlam:
         proposal's mean (its mode's neighbourhood, no sample drawn) on one particle's map,
         with the odometry since the last step as the prior; the prediction when the scan
         does not match."""
+        pred = np.array([predicted.as_array()])
+        out_pose, _, matched = self._propose(self._maps.table[particle:particle + 1], pred, pred.copy(),
+                                             self._motion_sd(u), np.zeros((1, 3)), match_pts, match_dirs)
+        return Pose2.from_array(out_pose[0]) if matched[0] else predicted
+
+    def _motion_sd(self, u: Pose2) -> NDArray[np.float64]:
+        """Standard deviations ``(x, y, theta)`` of the odometry increment ``u`` (the motion model)."""
         o = self.options
         dist, rot = math.hypot(u.x, u.y), abs(u.theta)
         sd_xy = o.trans_noise_per_trans * dist + o.trans_noise_per_rot * rot
-        sd_th = o.rot_noise_per_trans * dist + o.rot_noise_per_rot * rot
-        motion = np.maximum(np.array([sd_xy, sd_xy, sd_th]), [0.01, 0.01, 0.005])
-        pred = np.array([predicted.as_array()])
-        out_pose, loglik, matched = np.empty((1, 3)), np.empty(1), np.zeros(1, dtype=np.bool_)
+        return np.array([sd_xy, sd_xy, o.rot_noise_per_trans * dist + o.rot_noise_per_rot * rot])
+
+    def _propose(self, tables, predicted, nominal, motion, normals, match_pts, match_dirs):
+        """The scan-matched proposal (:func:`_propose`) of each row of ``predicted`` on the maps of
+        ``tables`` (one per row): ``(poses, log-likelihoods, matched)``."""
+        o = self.options
+        n = predicted.shape[0]
+        out_pose, loglik, matched = np.empty((n, 3)), np.empty(n), np.zeros(n, dtype=np.bool_)
         maps = self._maps
         res = o.resolution
         _propose(
-            maps.pool, maps.table[particle:particle + 1], maps.shift, maps.origin[0], maps.origin[1], res,
-            self._l_occ, self._mount, np.ascontiguousarray(match_pts[:, 0]), np.ascontiguousarray(match_pts[:, 1]),
+            maps.pool, tables, maps.shift, maps.origin[0], maps.origin[1], res, self._l_occ, self._mount,
+            np.ascontiguousarray(match_pts[:, 0]), np.ascontiguousarray(match_pts[:, 1]),
             np.ascontiguousarray(match_dirs[:, 0]), np.ascontiguousarray(match_dirs[:, 1]),
             _FREE_DELTA * res, o.kernel_size, 0.5 / o.likelihood_sigma**2,
             -0.5 * ((o.kernel_size + 1) * res / o.likelihood_sigma) ** 2,
-            pred, pred.copy(), motion, o.linear_step, o.angular_step, o.match_iterations,
-            max(1, int(math.ceil(o.min_match_fraction * match_pts.shape[0]))),
-            o.proposal_step_xy or res, o.proposal_step_theta, np.zeros((1, 3)), out_pose, loglik, matched,
+            predicted, nominal, np.maximum(motion, [0.01, 0.01, 0.005]), o.linear_step, o.angular_step,
+            o.match_iterations, max(1, int(math.ceil(o.min_match_fraction * match_pts.shape[0]))),
+            o.proposal_step_xy or res, o.proposal_step_theta, normals, out_pose, loglik, matched,
         )
-        return Pose2.from_array(out_pose[0]) if matched[0] else predicted
+        return out_pose, loglik, matched
 
     def _best(self) -> int:
         return int(np.argmax(self._acc))
