@@ -145,9 +145,9 @@ def _relations(args: argparse.Namespace, est_t, est) -> dict:
                        f"{min(rel.t1.min(), rel.t2.min()):.3f} .. {max(rel.t1.max(), rel.t2.max()):.3f}): "
                        "are they of the same log?", source=args.estimate, field="stamps")
     k = errors.worst()
+    at = int(np.flatnonzero(errors.index == k)[0])  # its place among the evaluated relations
     worst = {"file": str(args.relations), "line": int(rel.lines[k]), "t1": float(rel.t1[k]), "t2": float(rel.t2[k]),
-             "translation_m": float(errors.translation[errors.index == k][0]),
-             "rotation_deg": float(np.degrees(errors.rotation[errors.index == k][0]))}
+             "translation_m": float(errors.translation[at]), "rotation_deg": float(np.degrees(errors.rotation[at]))}
     out = {"file": str(args.relations), **errors.summary(), "worst": worst,
            "skipped_lines": [int(rel.lines[i]) for i in errors.skipped_index[:20]]}
     if args.out is not None:
