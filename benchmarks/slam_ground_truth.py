@@ -53,12 +53,6 @@ TARGETS = {"graph_translation_m": 0.020, "graph_rotation_deg": 0.40, "graph_max_
            "ms_per_scan": 8.0, "peak_memory_mb": 1024.0}
 
 
-def _peak_mb() -> float:
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
 def _child(method: str, log: Path, out: Path, max_scans: int | None) -> tuple[dict, float, float]:
     """One run in a fresh process: a 30-scan warm-up, then the timed run; returns its report,
     the CPU seconds of the call and the process's peak memory (MB)."""
@@ -73,7 +67,9 @@ def _child(method: str, log: Path, out: Path, max_scans: int | None) -> tuple[di
     started = time.perf_counter()
     report = run(log, out, max_scans=max_scans, show_progress=False, **kwargs)
     report.setdefault("wall_time_s", time.perf_counter() - started)
-    return report, time.process_time() - cpu, _peak_mb()
+    from seeknav.cli.slam import peak_memory_mb
+
+    return report, time.process_time() - cpu, peak_memory_mb()
 
 
 def _run(method: str, log: Path, out: Path, max_scans: int | None) -> tuple[dict, float, float]:
@@ -98,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     stamps = np.array([r.stamp for r in records])
     rows = [{"name": "raw wheel odometry", "method": "wheel",
              **_metric(stamps, [r.odometry.odom_T_base for r in records], rel)}]
+    if rows[0]["used"] == 0:
+        parser.error(f"no relation lies within the first {len(records)} scans: give --max-scans 400 or more")
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="seeknav-gt-") as tmp:
         for method in filter(None, args.methods.split(",")):

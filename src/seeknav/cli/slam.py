@@ -67,7 +67,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def _peak_memory_mb() -> float:
+def peak_memory_mb() -> float:
+    """This process's peak resident memory, MB."""
     # ru_maxrss is in kilobytes on Linux (bytes on macOS)
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return rss / (1024.0 * 1024.0) if sys.platform == "darwin" else rss / 1024.0
@@ -249,7 +250,7 @@ def _run_slam(run: InterruptibleRun, slam: Any, log_path: Path, log: Any, record
         "max_update_s": round(max(times), 6) if times else None,
         "real_time_factor": round(duration / wall, 4) if duration > 0 and wall > 0 and stamps_ok else None,
         "log_duration_s": round(duration, 3),
-        "peak_memory_mb": round(_peak_memory_mb(), 1),
+        "peak_memory_mb": round(peak_memory_mb(), 1),
         "skipped_lines": log.skipped_count,
         "skipped": [e.one_line() for e in log.skipped[:20]],
         "input_issues": issues,
