@@ -252,9 +252,10 @@ def add_robot(parser: argparse.ArgumentParser) -> None:
                         "instead of NAOqi's laser values in ALMemory")
 
 
-def robot_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The keyword options of :func:`seeknav.backends.open_robot` from :func:`add_robot`'s
-    options, checked (:func:`seeknav.backends.check_robot_options`) before anything runs.
+def robot_options(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """The robot's name and the keyword options of :func:`seeknav.backends.open_robot` from
+    :func:`add_robot`'s options, checked (:func:`seeknav.backends.check_robot_options`) before
+    anything runs. Without ``--robot`` the robot is ``naoqi`` when ``--naoqi`` names one, else ``sim``.
 
     Raises
     ------
@@ -263,9 +264,8 @@ def robot_options(args: argparse.Namespace) -> dict[str, Any]:
     """
     from seeknav.backends import check_robot_options
 
-    if args.robot is None:  # --naoqi alone names the robot
-        args.robot = "naoqi" if args.naoqi is not None else "sim"
+    name = args.robot or ("naoqi" if args.naoqi is not None else "sim")  # --naoqi alone names the robot
     options = {"connect": tuple(args.connect), "namespace": args.namespace, "domain_id": args.domain_id,
                "naoqi": args.naoqi, "bumper": args.bumper_topic, "laser_port": args.laser_port}
-    check_robot_options(args.robot, **options)
-    return options
+    check_robot_options(name, **options)
+    return name, options

@@ -295,7 +295,7 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.sim.scenario import load_scenario
 
     _check_options(args, LandmarkMissionConfig().total_landmarks)
-    connection = robot_options(args)
+    robot, connection = robot_options(args)
     scenario = load_scenario(args.scenario)
     config = LandmarkMissionConfig(turn_deg=args.turn_deg, safe_distance=args.safe_distance,
                                    min_score=args.min_score, forward_landmarks=args.forward_landmarks,
@@ -303,7 +303,7 @@ def run(args: argparse.Namespace) -> int:
                                    localization=args.localization, slam_method=slam_method_of(args))
     echo = None if (args.json or args.quiet) else print
     report = run_landmark_mission(args.scenario, Path(args.out), seed=args.seed, method=args.method, config=config,
-                                  max_time=args.max_time, aloud=args.aloud, echo=echo, robot=args.robot,
+                                  max_time=args.max_time, aloud=args.aloud, echo=echo, robot=robot,
                                   connection=connection)
     if args.json:
         print_json(report)

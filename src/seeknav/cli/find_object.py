@@ -338,7 +338,7 @@ def run(args: argparse.Namespace) -> int:
     from seeknav.mission.find_object import FindObjectConfig
     from seeknav.sim.scenario import load_scenario
 
-    connection = robot_options(args)
+    robot, connection = robot_options(args)
     scenario = load_scenario(args.scenario)
     try:
         config = FindObjectConfig(robot_radius=scenario.robot.radius, standoff=args.standoff)
@@ -348,7 +348,7 @@ def run(args: argparse.Namespace) -> int:
     echo = None if (args.json or args.quiet) else print
     report = run_find_object(args.scenario, Path(args.out), train=args.train, seed=args.seed, method=args.method,
                              config=config, max_time=args.max_time, aloud=args.aloud, echo=echo,
-                             localization=args.localization, slam_method=slam_method, robot=args.robot,
+                             localization=args.localization, slam_method=slam_method, robot=robot,
                              connection=connection)
     if args.json:
         print_json(report)

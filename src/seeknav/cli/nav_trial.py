@@ -535,8 +535,8 @@ def _run(args: argparse.Namespace, interruptible: InterruptibleRun) -> int:
     from seeknav.planning import PLANNERS
     from seeknav.sim.scenario import load_scenario
 
-    connection = robot_options(args)
-    real = args.robot != "sim"
+    robot, connection = robot_options(args)
+    real = robot != "sim"
     if args.trials is None:
         args.trials = 1 if real else 3
     if args.trials < 1:
@@ -570,7 +570,7 @@ def _run(args: argparse.Namespace, interruptible: InterruptibleRun) -> int:
         if real:  # one robot for the whole command: it explores, then drives to the goals from where it is
             from seeknav.backends import open_robot
 
-            backend = stack.enter_context(open_robot(args.robot, scenario=scenario, camera=False, **connection))
+            backend = stack.enter_context(open_robot(robot, scenario=scenario, camera=False, **connection))
         return _trials(args, interruptible, scenario, given, out, backend=backend, slam_method=slam_method,
                        label=label)
 
