@@ -171,6 +171,27 @@ def bumped(robot: object) -> bool:
     return bool(probe()) if callable(probe) else False
 
 
+class PushedSensors:
+    """The sensor half of :class:`Robot` for a robot whose readings arrive by message: the
+    receiving side stores the newest scan in ``_scan``, frame in ``_frame`` and odometry in
+    ``_odom``; :meth:`latest_scan` and :meth:`latest_image` hand each reading out once."""
+
+    _scan: LaserScan | None = None
+    _frame: CameraFrame | None = None
+    _odom: Odometry = Odometry(0.0, Pose2())
+
+    def latest_scan(self) -> LaserScan | None:
+        scan, self._scan = self._scan, None
+        return scan
+
+    def latest_image(self) -> CameraFrame | None:
+        frame, self._frame = self._frame, None
+        return frame
+
+    def odometry(self) -> Odometry:
+        return self._odom
+
+
 class TappedRobot:
     """A :class:`Robot` that passes every call through and shows what the robot sensed to
     ``on_scan`` and ``on_image`` (for recording a run) before the caller gets it.

@@ -36,7 +36,7 @@ from seeknav.nodes import protocol as P
 from seeknav.nodes.keys import LATCHED_QOS, QosProfile
 from seeknav.nodes.transport import Node, NodeUnavailable
 from seeknav.nodes.validate import WireGuard
-from seeknav.robot import CameraFrame, Odometry, RobotKind
+from seeknav.robot import CameraFrame, Odometry, PushedSensors, RobotKind
 from seeknav.sensors.camera import PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
 
@@ -215,7 +215,7 @@ def _pose_list(t: float, pose: Pose2) -> list[float]:
     return [round(t, 4), round(pose.x, 6), round(pose.y, 6), round(pose.theta, 6)]
 
 
-class RemoteRobot:
+class RemoteRobot(PushedSensors):
     """The :class:`~seeknav.robot.Robot` interface of a robot node, in lock-step.
 
     Commands are collected during a tick and sent with :meth:`step`, which then waits for the
@@ -355,13 +355,3 @@ class RemoteRobot:
     def is_moving(self) -> bool:
         return self._moving
 
-    def latest_scan(self) -> LaserScan | None:
-        scan, self._scan = self._scan, None
-        return scan
-
-    def latest_image(self) -> CameraFrame | None:
-        frame, self._frame = self._frame, None
-        return frame
-
-    def odometry(self) -> Odometry:
-        return self._odom

@@ -56,7 +56,7 @@ from seeknav.io.ros_msgs import (
 from seeknav.nodes.keys import SENSOR_QOS, QosProfile
 from seeknav.nodes.transport import Node, NodeUnavailable
 from seeknav.nodes.validate import WireGuard
-from seeknav.robot import CameraFrame, Odometry, RobotKind
+from seeknav.robot import CameraFrame, Odometry, PushedSensors, RobotKind
 from seeknav.sensors.camera import CameraMount, PinholeCamera
 from seeknav.sensors.laser import LaserScan, LaserSpec
 
@@ -115,7 +115,7 @@ class Ros2Topics:
             f"{'/' if stem.startswith('/') else ''}camera_info"
 
 
-class Ros2Robot:
+class Ros2Robot(PushedSensors):
     """A ROS 2 robot over rmw_zenoh as a :class:`~seeknav.robot.Robot`, in real time.
 
     Parameters
@@ -443,17 +443,6 @@ class Ros2Robot:
             raise NodeUnavailable(f"ros2 robot: no {self.node.resolve(self.topics.scan)} or "
                                   f"{self.node.resolve(self.topics.odom)} for {silent:.1f} s "
                                   "(the robot or the connection is gone)")
-
-    def latest_scan(self) -> LaserScan | None:
-        scan, self._scan = self._scan, None
-        return scan
-
-    def latest_image(self) -> CameraFrame | None:
-        frame, self._frame = self._frame, None
-        return frame
-
-    def odometry(self) -> Odometry:
-        return self._odom
 
     def bumped(self) -> bool:
         """Whether a contact started since the last call (the contact topic went from ``False``
