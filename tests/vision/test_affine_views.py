@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from seeknav.errors import BadInput
-from seeknav.vision.affine_views import HALF_STEP_ZOOMS, simulate_view, synthesized_features, view_affines
+from seeknav.vision.affine_views import (HALF_STEP_ZOOMS, TILT_SIGMA_POWER, simulate_view, synthesized_features,
+                                        view_affines)
 from seeknav.vision.features import create_method
 
 
@@ -45,6 +46,10 @@ def test_synthesized_features_hold_the_image_own_first_and_stay_inside_it(boat_c
     extra = both.points[len(own):]
     nearest = np.min(np.linalg.norm(extra[:, None, :] - own.points[None, :, :], axis=2), axis=1)
     assert np.median(nearest) < 3.0
+    # the image's own keypoints are the precise ones; a tilt-2 view's count t**power times less sure
+    assert np.array_equal(both.sigmas()[: len(own)], np.ones(len(own)))
+    assert np.allclose(both.sigmas()[len(own):], 2.0 ** TILT_SIGMA_POWER)
+    assert own.position_sigmas is None and both.subset(np.arange(3)).position_sigmas.shape == (3,)
 
 
 def test_a_zoom_view_between_the_pyramid_scales_matches_a_scene_zoomed_out_there(data_dir):

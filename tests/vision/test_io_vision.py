@@ -59,6 +59,17 @@ def test_object_model_round_trip_and_corrupt_files(tmp_path, boat_crop):
         load_object_model(tmp_path / "missing.npz")
 
 
+def test_a_model_with_synthesized_views_keeps_their_position_sigmas(tmp_path, boat_crop):
+    model = train_object_model([boat_crop], method="harris-sift", rng=np.random.default_rng(0), tilts=(2.0,))
+    sig = model.features.position_sigmas
+    assert sig is not None and (sig == 1).any() and (sig > 1).any()
+    back = load_object_model(save_object_model(tmp_path / "views.npz", model))
+    assert np.array_equal(back.features.position_sigmas, sig)
+    plain = load_object_model(save_object_model(tmp_path / "plain.npz", train_object_model(
+        [boat_crop], method="harris-sift", rng=np.random.default_rng(0))))
+    assert plain.features.position_sigmas is None
+
+
 def test_unreadable_image_files(tmp_path):
     (tmp_path / "junk.png").write_bytes(b"not an image")
     (tmp_path / "empty.png").write_bytes(b"")

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from seeknav.errors import BadInput
-from seeknav.vision.features import create_method
+import dataclasses
+
+from seeknav.vision.features import Features, create_method
 from seeknav.vision.homography import mean_corner_error
 from seeknav.vision.pair import MatchOptions, fit_pair
 from seeknav.vision.sift_descriptor import root_sift
@@ -32,6 +34,28 @@ def test_fit_recovers_a_known_warp(warped, options):
     assert np.median(np.linalg.norm(cv2.perspectiveTransform(pa[None], H)[0] - pb, axis=1)) < 1.5
     if options.guided_radius:  # the guided pass is kept only when it finds more inliers
         assert fit.used is fit.matches or fit.homography.n_inliers >= 30
+
+
+def test_the_fit_trusts_the_precise_keypoints_more(warped):
+    """Half the correspondences shifted 1.5 px (as a synthesized view's keypoints may be): with
+    their position_sigmas at 4 the fit follows the exact half, without them it splits the shift."""
+    a, b, H = warped
+    h, w = a.shape
+    rng = np.random.default_rng(1)
+    pa = np.column_stack([rng.uniform(0, w, 200), rng.uniform(0, h, 200)])
+    pb = cv2.perspectiveTransform(pa[None], H)[0]
+    pb[100:] += [1.5, 0.0]
+    desc = np.abs(rng.normal(size=(200, 128))).astype(np.float32)  # distinct: each matches its twin
+    ones = np.ones(200)
+    fa = Features(pa, ones, np.zeros(200), ones, desc)
+    fb = Features(pb, ones, np.zeros(200), ones, desc)
+    plain = fit_pair(fa, fb, rng=np.random.default_rng(0))
+    sure = fit_pair(dataclasses.replace(fa, position_sigmas=np.r_[np.ones(100), np.full(100, 4.0)]), fb,
+                    rng=np.random.default_rng(0))
+    assert len(plain.matches) == 200 and plain.homography.n_inliers == sure.homography.n_inliers == 200
+    e_plain = mean_corner_error(plain.homography.H, H, w, h)
+    e_sure = mean_corner_error(sure.homography.H, H, w, h)
+    assert e_sure < 0.2 < 0.5 < e_plain
 
 
 def test_bad_options_name_the_field():

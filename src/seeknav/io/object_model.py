@@ -31,6 +31,7 @@ __all__ = ["FORMAT", "VERSION", "save_object_model", "load_object_model"]
 FORMAT = "seeknav-object-model"
 VERSION = 1
 _ARRAYS = ("points", "scales", "orientations", "responses", "descriptors", "support", "outline")
+_OPTIONAL_ARRAYS = ("position_sigmas",)  # a model trained with synthesized views
 
 
 def save_object_model(path: str | Path, model: ObjectModel) -> Path:
@@ -49,9 +50,10 @@ def save_object_model(path: str | Path, model: ObjectModel) -> Path:
     target = Path(path)
     with atomic_path(target, suffix=".npz") as tmp:
         with open(tmp, "wb") as fh:
+            extra = {} if f.position_sigmas is None else {"position_sigmas": f.position_sigmas}
             np.savez_compressed(fh, meta=np.array(json.dumps(meta)), points=f.points, scales=f.scales,
                                 orientations=f.orientations, responses=f.responses, descriptors=f.descriptors,
-                                support=model.support, outline=model.outline)
+                                support=model.support, outline=model.outline, **extra)
     return target
 
 
@@ -132,7 +134,7 @@ def load_object_model(path: str | Path) -> ObjectModel:
     for key in _ARRAYS:
         if key not in arrays:
             raise BadInput("missing array", source=p, field=key)
-    for key in _ARRAYS:
+    for key in (*_ARRAYS, *(k for k in _OPTIONAL_ARRAYS if k in arrays)):
         arr = arrays[key]
         if arr.dtype.kind not in "biuf" or not np.isfinite(arr).all():
             raise BadInput(f"must hold finite numbers (got {arr.dtype} values)", source=p, field=key)
@@ -143,7 +145,8 @@ def load_object_model(path: str | Path) -> ObjectModel:
             raise BadInput("missing from the header", source=p, field=f"meta.{key}")
     try:
         feats = Features(arrays["points"], arrays["scales"], arrays["orientations"], arrays["responses"],
-                         arrays["descriptors"], str(meta["method"]), bool(meta["binary"]))
+                         arrays["descriptors"], str(meta["method"]), bool(meta["binary"]),
+                         arrays.get("position_sigmas"))
         size = tuple(int(v) for v in meta["size"])
         if len(size) != 2:
             raise BadInput("must be [width, height]", field="meta.size")

@@ -31,7 +31,7 @@ from seeknav.errors import BadInput
 from seeknav.vision.features import Features
 from seeknav.vision.image import check_gray
 
-__all__ = ["DEFAULT_TILTS", "HALF_STEP_ZOOMS", "VIEW_MAX_PIXELS", "view_affines", "simulate_view",
+__all__ = ["DEFAULT_TILTS", "HALF_STEP_ZOOMS", "TILT_SIGMA_POWER", "VIEW_MAX_PIXELS", "view_affines", "simulate_view",
            "synthesized_features"]
 
 #: Tilts simulated by default: about 45 and 60 degrees off the normal.
@@ -42,6 +42,13 @@ VIEW_MAX_PIXELS = 1 << 21
 its own size; the views of a larger one are made from it reduced to this size (INTER_AREA),
 their keypoints mapped back to its pixels, so that the nine default views cost at most about
 2.3 times what the image itself does (at 8.4 MP they would cost 9 times)."""
+
+#: Positional uncertainty of a keypoint found in a view of tilt ``t``, relative to one found in
+#: the image itself: ``t ** TILT_SIGMA_POWER``. Its position error in the view is stretched by
+#: ``t`` along the tilt axis when mapped back, and a corner detector's position is not affine
+#: covariant, so the image's own keypoints fix a homography more precisely (weighting them so
+#: keeps the tilted views' recall without their imprecision).
+TILT_SIGMA_POWER = 2.0
 
 #: Half of harris-sift's default pyramid step (``2**(1/3)``): one view between its scales.
 HALF_STEP_ZOOMS = (2.0 ** (1.0 / 6.0),)
@@ -143,7 +150,8 @@ def synthesized_features(extract: Callable[[np.ndarray], Features], image: np.nd
     Features
         The image's own features first, then each view's, positions mapped back by the
         inverse affine map; scales multiplied by ``sqrt(t)`` (the mean stretch back), or by
-        the zoom. An image of more than :data:`VIEW_MAX_PIXELS` has its tilted views made from
+        the zoom; ``position_sigmas`` 1 for the image's own and the zoomed features,
+        ``t ** TILT_SIGMA_POWER`` for a tilted view's. An image of more than :data:`VIEW_MAX_PIXELS` has its tilted views made from
         it reduced to that size.
     """
     img = check_gray(image)
@@ -172,7 +180,7 @@ def synthesized_features(extract: Callable[[np.ndarray], Features], image: np.nd
         if shrink != 1.0:  # pixels of the reduced image to the image's own
             back = (back + 0.5) * np.array([sx, sy]) - 0.5
         parts.append(Features(back, f.scales * math.sqrt(t * sx * sy), f.orientations, f.responses, f.descriptors,
-                              own.method or f.method, f.binary))
+                              own.method or f.method, f.binary, np.full(len(f), t ** TILT_SIGMA_POWER)))
     rows, cols = img.shape
     for z in zooms:
         if not z > 1:
@@ -189,4 +197,5 @@ def synthesized_features(extract: Callable[[np.ndarray], Features], image: np.nd
         return own
     return Features(np.vstack([p.points for p in parts]), np.concatenate([p.scales for p in parts]),
                     np.concatenate([p.orientations for p in parts]), np.concatenate([p.responses for p in parts]),
-                    np.vstack([p.descriptors for p in parts]), own.method, own.binary)
+                    np.vstack([p.descriptors for p in parts]), own.method, own.binary,
+                    np.concatenate([p.sigmas() for p in parts]))

@@ -66,6 +66,11 @@ class Features:
         Name of the method that made them.
     binary : bool
         Whether descriptors are packed binary strings (Hamming distance).
+    position_sigmas : ndarray, shape (N,), float64, or None
+        Relative positional uncertainty of each keypoint: 1 for one found in the image itself,
+        more for one found in a synthesized view and mapped back
+        (:func:`seeknav.vision.affine_views.synthesized_features`); ``None``: all 1. A
+        homography fit weights its correspondences by them (:func:`seeknav.vision.pair.fit_pair`).
     """
 
     points: NDArray[np.float64]
@@ -75,6 +80,7 @@ class Features:
     descriptors: np.ndarray
     method: str = ""
     binary: bool = False
+    position_sigmas: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         n = len(self.points)
@@ -90,6 +96,15 @@ class Features:
             raise BadInput(f"must have shape (N={n}, D), got {desc.shape}", field="descriptors")
         dtype = np.uint8 if self.binary else np.float32
         object.__setattr__(self, "descriptors", np.ascontiguousarray(desc, dtype=dtype))
+        if self.position_sigmas is not None:
+            sig = np.asarray(self.position_sigmas, dtype=np.float64).reshape(-1)
+            if sig.shape != (n,) or not (np.isfinite(sig) & (sig > 0)).all():
+                raise BadInput(f"needs {n} positive values, got {sig.shape[0]}", field="position_sigmas")
+            object.__setattr__(self, "position_sigmas", sig)
+
+    def sigmas(self) -> NDArray[np.float64]:
+        """:attr:`position_sigmas`, ones where there are none."""
+        return np.ones(len(self)) if self.position_sigmas is None else self.position_sigmas
 
     def __len__(self) -> int:
         return len(self.points)
@@ -102,7 +117,8 @@ class Features:
     def subset(self, index: NDArray[np.integer] | NDArray[np.bool_]) -> "Features":
         """The features selected by an index or a boolean mask, in that order."""
         return Features(self.points[index], self.scales[index], self.orientations[index],
-                        self.responses[index], self.descriptors[index], self.method, self.binary)
+                        self.responses[index], self.descriptors[index], self.method, self.binary,
+                        None if self.position_sigmas is None else self.position_sigmas[index])
 
     @classmethod
     def empty(cls, dimension: int, *, method: str = "", binary: bool = False) -> "Features":

@@ -4,7 +4,10 @@ The one pipeline behind ``seeknav match``, the object recognizer and the homogra
 
 1. two-way ratio-test matches (:func:`~seeknav.vision.matching.match_features`), FGINN when
    ``separation`` is set;
-2. a MAGSAC++ homography on them (:func:`~seeknav.vision.homography.estimate_homography`);
+2. a MAGSAC++ homography on them (:func:`~seeknav.vision.homography.estimate_homography`),
+   refined with each correspondence weighted by the inverse of B's keypoint scale times its
+   features' ``position_sigmas`` (a keypoint of a synthesized oblique view counts less than one
+   found in the image itself);
 3. with ``guided_radius``, matches again among the pairs that homography puts within the radius
    (:func:`~seeknav.vision.matching.guided_matches`) and fits again, keeping the second fit
    when it has more inliers.
@@ -128,4 +131,7 @@ def _fit(m: Matches, a: Features, b: Features, rng: np.random.Generator, o: Matc
     if len(m) < 4:
         return HomographyResult(None, np.zeros(len(m), bool))
     pa, pb = m.points(a, b)
-    return estimate_homography(pa, pb, rng=rng, threshold=o.threshold, estimator=o.estimator)
+    # a correspondence's error in B grows with B's keypoint scale (A's, mapped by the local zoom,
+    # is as large) and with either keypoint's relative uncertainty (a synthesized view's)
+    sigmas = b.scales[m.train] * a.sigmas()[m.query] * b.sigmas()[m.train]
+    return estimate_homography(pa, pb, rng=rng, threshold=o.threshold, estimator=o.estimator, sigmas=sigmas)

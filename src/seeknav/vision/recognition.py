@@ -351,6 +351,7 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
     clusters: list[list[np.ndarray]] = [[d] for d in ref.descriptors]
     pts = [ref.points]
     scales = [ref.scales]
+    sigmas = [ref.sigmas()]
     oris = [ref.orientations]
     resps = [ref.responses]
     extra_desc: list[np.ndarray] = []
@@ -382,6 +383,7 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
             new, p_ref = new[ok], p_ref[ok]
             pts.append(p_ref)
             scales.append(view.scales[new] * zoom)
+            sigmas.append(view.sigmas()[new])
             oris.append(view.orientations[new])
             resps.append(view.responses[new])
             extra_desc.extend(view.descriptors[new])
@@ -389,7 +391,8 @@ def train_object_model(images: Sequence[np.ndarray], *, method: str = "harris-si
     support = np.array([len(c) for c in clusters] + [1] * len(extra_desc), dtype=np.int64)
     dim = ref.dimension if len(ref) else extractor.dimension
     feats = Features(np.vstack(pts), np.concatenate(scales), np.concatenate(oris), np.concatenate(resps),
-                     np.vstack(desc) if desc else np.zeros((0, dim)), method, ref.binary)
+                     np.vstack(desc) if desc else np.zeros((0, dim)), method, ref.binary,
+                     None if ref.position_sigmas is None else np.concatenate(sigmas))
     keep = support >= int(min_support)
     return ObjectModel(method, extractor.options(), feats.subset(keep), support[keep], (w, h), ref_outline,
                        n_views, name)
