@@ -4,7 +4,8 @@ Features of both images, two-way ratio-test matching by descriptor angle (Hammin
 descriptors), then a MAGSAC++ homography (:func:`seeknav.vision.pair.fit_pair`). By default
 IMG1 is also described as seen from oblique viewpoints (affine view synthesis at tilts sqrt(2)
 and 2, :mod:`seeknav.vision.affine_views`; the ratio test is then FGINN), which is what makes
-strongly slanted views of a plane match; ``--no-views`` turns that off (faster, frontal views
+strongly slanted views of a plane match, and shrunk half a pyramid step (a zoom that falls
+between harris-sift's scales); ``--no-views`` turns that off (faster, frontal views
 only; binary descriptors, ORB and AKAZE, never use the views). ``--json`` prints ``{"matches", "inliers", "homography", "time_ms"}``: ``homography``
 (a 3x3 list, or null) maps pixels of IMG1 into IMG2, and ``time_ms`` covers both images'
 features (with IMG1's views), the matching and the homography.
@@ -33,7 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ratio", type=number_in(0.0, 1.0, lo_open=True), default=DEFAULT_RATIO,
                    help=f"Lowe's ratio (default {DEFAULT_RATIO})")
     p.add_argument("--views", action=argparse.BooleanOptionalAction, default=True,
-                   help="also describe IMG1 seen obliquely (affine view synthesis; default on)")
+                   help="also describe IMG1 seen obliquely (affine view synthesis) and half a pyramid step "
+                        "smaller (default on)")
     p.add_argument("--draw", type=Path, default=None, metavar="FILE", help="write a picture of the matches (PNG)")
     add_seed(p, 0)
     add_json(p)
@@ -43,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from seeknav.errors import BadInput
     from seeknav.io.images import read_gray
-    from seeknav.vision.affine_views import DEFAULT_TILTS, synthesized_features
+    from seeknav.vision.affine_views import DEFAULT_TILTS, HALF_STEP_ZOOMS, synthesized_features
     from seeknav.limits import MAX_MATCH_FEATURES
     from seeknav.vision.pair import SYNTHESIS_SEPARATION, MatchOptions, fit_pair
 
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     views = args.views and not method.binary  # FGINN, which the views need, is for float descriptors
     with about(args.image1):
-        fa = synthesized_features(method, a, tilts=DEFAULT_TILTS) if views else method(a)
+        fa = synthesized_features(method, a, tilts=DEFAULT_TILTS, zooms=HALF_STEP_ZOOMS) if views else method(a)
     with about(args.image2):
         fb = method(b)
     fit = fit_pair(fa, fb, rng=rng, options=MatchOptions(ratio=args.ratio,

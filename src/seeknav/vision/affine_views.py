@@ -45,10 +45,11 @@ their keypoints mapped back to its pixels, so that the nine default views cost a
 
 #: Positional uncertainty of a keypoint found in a view of tilt ``t``, relative to one found in
 #: the image itself: ``t ** TILT_SIGMA_POWER``. Its position error in the view is stretched by
-#: ``t`` along the tilt axis when mapped back, and a corner detector's position is not affine
-#: covariant, so the image's own keypoints fix a homography more precisely (weighting them so
-#: keeps the tilted views' recall without their imprecision).
-TILT_SIGMA_POWER = 2.0
+#: ``t`` along the tilt axis when mapped back (and a corner detector's position is not affine
+#: covariant), so the image's own keypoints fix a homography more precisely; weighting them so
+#: keeps the tilted views' recall without their imprecision. (A power of 2 did as well on the
+#: synthesized zoom+rotation pairs and lost a real HPatches pair.)
+TILT_SIGMA_POWER = 1.0
 
 #: Half of harris-sift's default pyramid step (``2**(1/3)``): one view between its scales.
 HALF_STEP_ZOOMS = (2.0 ** (1.0 / 6.0),)
