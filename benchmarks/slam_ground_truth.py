@@ -26,7 +26,7 @@ The particle filter's outcome on this log depends on its seed (the proposal and 
 draw from it), so it runs once per ``--seeds`` entry, each a row, and its target is checked on
 every seed.
 
-Run: ``python benchmarks/slam_ground_truth.py [--methods graph,gmapping,odom] [--max-scans N] [--seeds 0,1]``.
+Run: ``python benchmarks/slam_ground_truth.py [--methods graph,gmapping,odom] [--max-scans N] [--seeds 0,1,2,3,4]``.
 """
 
 from __future__ import annotations
@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--methods", default="odom,graph,gmapping", help="comma-separated: odom, graph, gmapping")
     parser.add_argument("--max-scans", type=int, default=None, help="only the first N scans (default: all)")
-    parser.add_argument("--seeds", default="0,1", help="comma-separated seeds of the particle filter, one row each "
-                        "(its outcome depends on the seed; the target is checked on every one; default: 0,1)")
+    parser.add_argument("--seeds", default="0,1,2,3,4", help="comma-separated seeds of the particle filter, one row "
+                        "each (its outcome depends on the seed; the target is checked on every one; default: 0-4)")
     args = parser.parse_args(argv)
     try:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from seeknav.geometry import Pose2
+from seeknav.laser.odometry import LaserOdometry
 from seeknav.sensors import HOKUYO_URG04LX as SPEC
 from seeknav.sensors import SICK_LMS200_1DEG
 from seeknav.sim.raycast import cast_rays
@@ -51,9 +52,10 @@ def scan_at(pose: Pose2, rng: np.random.Generator, noise: float = 0.01, segments
 
 
 def loop_path(n: int = 360) -> list[Pose2]:
+    # an ellipse 0.4 m clear of every wall and box (a path through a box would scan it from inside)
     t = np.linspace(0.0, 2.0 * math.pi, n)
-    x = 5.0 + 3.0 * np.cos(t)
-    y = 3.6 + 2.0 * np.sin(t)
+    x = 6.0 + 2.6 * np.cos(t)
+    y = 2.8 + 1.2 * np.sin(t)
     th = np.arctan2(np.gradient(y), np.gradient(x))
     return [Pose2(a, b, c) for a, b, c in zip(x, y, th)]
 
@@ -127,14 +129,17 @@ def test_the_best_map_lies_on_the_walls(filtered):
 
 def test_skipped_scans_follow_the_odometry_from_the_last_step(world):
     truth, scans, odom = world
-    plain = run(scans, odom, particles=20, refine_skipped=False)
-    est = plain.trajectory()
-    steps = [s.scan_index for s in plain.steps]
-    assert 10 < len(steps) < len(scans) / 3  # the motion thresholds skip most scans
-    k, i = steps[5], steps[5] + 1
-    assert i not in steps
-    expected = est[k] @ odom[k].between(odom[i])
-    assert est[i].is_close(expected, atol=1e-9)
+    laser = LaserOdometry(base_T_laser=Pose2(), start=odom[0])
+    laser_odom = [laser.update(scan, o).odom_T_base for scan, o in zip(scans, odom)]
+    for motion, use_laser in ((odom, False), (laser_odom, True)):
+        plain = run(scans, odom, particles=20, refine_skipped=False, laser_odometry=use_laser)
+        est = plain.trajectory()
+        steps = [s.scan_index for s in plain.steps]
+        assert 10 < len(steps) < len(scans) / 3  # the motion thresholds skip most scans
+        k, i = steps[5], steps[5] + 1
+        assert i not in steps
+        expected = est[k] @ motion[k].between(motion[i])
+        assert est[i].is_close(expected, atol=1e-9)
 
 
 def test_skipped_scans_matched_on_the_map_are_nearer_the_truth_than_the_odometry(world, filtered):
@@ -156,6 +161,33 @@ def test_skipped_scans_matched_on_the_map_are_nearer_the_truth_than_the_odometry
     assert turn(by_match) < 0.7 * turn(by_odom)
 
 
+# --------------------------------------------------------------------------- motion input
+def test_the_laser_odometry_moves_the_filter_where_the_wheels_report_nothing(world):
+    # a robot whose wheel odometry is stuck at the start (slipping wheels, a lost encoder
+    # topic): the filter's motion input is the scan-to-scan laser odometry, so it still takes
+    # its steps and follows the loop; on the wheel odometry alone it never moves
+    truth, scans, _ = world
+    stuck = [truth[0]] * len(scans)
+    laser = run(scans, stuck, particles=10)
+    wheels = run(scans, stuck, particles=10, laser_odometry=False)
+    assert len(wheels.steps) == 1 and position_errors(truth, wheels.trajectory()).max() > 4.0
+    assert len(laser.steps) > 10
+    e = position_errors(truth, laser.trajectory())
+    assert e.mean() < 0.1 and e.max() < 0.3
+
+
+def test_a_biased_wheel_heading_does_not_bend_the_map(world):
+    # wheel odometry turning 8 degrees per metre too far: the laser odometry the filter moves
+    # on is scan-matched, so the trajectory and map stay on the walls
+    truth, scans, _ = world
+    bent = drifting_odometry(truth, np.random.default_rng(3), scale=1.0, drift_deg_per_m=8.0)
+    assert position_errors(truth, bent).max() > 2.0
+    slam = run(scans, bent, particles=10)
+    assert position_errors(truth, slam.trajectory()).max() < 0.2
+    grid = slam.grid()
+    assert np.mean(distance_to_walls(grid.cell_to_world(np.argwhere(grid.occupied_mask()))) < 0.15) > 0.9
+
+
 # --------------------------------------------------------------------------- resampling
 def test_resampling_happens_exactly_when_neff_drops(filtered):
     steps = filtered.steps[1:]
@@ -167,7 +199,7 @@ def test_resampling_happens_exactly_when_neff_drops(filtered):
 
 def test_no_resampling_below_a_zero_threshold(world):
     truth, scans, odom = world
-    slam = run(scans[:120], odom[:120], particles=8, resample_threshold=0.0)
+    slam = run(scans[:180], odom[:180], particles=8, resample_threshold=0.0)
     assert not any(s.resampled for s in slam.steps)
     assert min(s.neff for s in slam.steps) < 4  # the weights did degenerate
 

@@ -4,7 +4,8 @@ Each particle is a robot trajectory with its own occupancy grid. One filter step
 when the robot has moved ``linear_update`` metres or turned ``angular_update`` radians since
 the last step (GMapping's ``linearUpdate`` / ``angularUpdate``):
 
-1. **Prediction.** The odometry increment ``u`` since the last step is applied to every
+1. **Prediction.** The odometry increment ``u`` since the last step (by default of the
+   scan-to-scan laser odometry, see ``RbpfOptions.laser_odometry``) is applied to every
    particle with sampled noise (the odometry motion model with GMapping's four coefficients:
    translation noise per metre and per radian, rotation noise per metre and per radian).
 2. **Scan-matched proposal** (the "improved proposal", section III of [1]). From the predicted
@@ -73,6 +74,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seeknav.geometry import Pose2
+from seeknav.laser.odometry import LaserOdometry
 from seeknav.sensors.laser import LaserScan
 from seeknav.slam.grid import LogOddsModel, OccupancyGrid, logit
 from seeknav.slam.rbpf_map import HITS, LOGODDS, SUM_X, SUM_Y, SharedTileMaps, TileMemory, cell_hit_mean, cell_value
@@ -143,6 +145,19 @@ class RbpfOptions:
         failure: the particle keeps its motion-model sample.
     resample_threshold
         Resample when ``N_eff < resample_threshold * particles`` [resampleThreshold].
+    laser_odometry
+        The motion input of the filter is scan-to-scan laser odometry
+        (:class:`~seeknav.laser.odometry.LaserOdometry`: PLICP of each scan against the one
+        before it, the wheel increment as its initial guess and its fallback) instead of the
+        wheel odometry itself. The proposal's hill climb starts from the odometry prediction
+        and is held to it by the motion prior, and its likelihood field gives no gradient
+        beyond ``kernel_size + 1`` cells of a wall: what the odometry gets wrong by more than
+        that, every particle gets wrong the same way. On the raw Intel log (seed 1) the
+        wheel odometry let the whole cloud drift 0.9 m and 3 degrees within one loop while
+        it stayed 2-4 cm wide, so that no particle was near the truth when the loop closed
+        and the wrong closure stayed in every descendant's map. The laser odometry costs about
+        1 ms per scan. It fails where PLICP is confidently wrong (scans that see one small
+        object only); False: the wheel odometry, as GMapping takes it.
     model
         The log-odds inverse sensor model of the maps.
     """
@@ -170,6 +185,7 @@ class RbpfOptions:
     proposal_step_theta: float = 0.01
     min_match_fraction: float = 0.3
     resample_threshold: float = 0.5
+    laser_odometry: bool = True
     model: LogOddsModel = field(default_factory=LogOddsModel)
 
     def __post_init__(self) -> None:
@@ -669,6 +685,7 @@ class RbpfSlam:
         self._mount = np.array(base_T_laser.as_array())
         self._l_occ = logit(o.model.occupied_above)
         self._scans_without_beams = 0
+        self._laser_odometry: LaserOdometry | None = None
 
     # ----------------------------------------------------------------- diagnostics
     @property
@@ -704,10 +721,15 @@ class RbpfSlam:
             The scan, in the laser frame; NaN, 0, ``inf`` and out-of-range readings are
             handled as :class:`~seeknav.sensors.laser.LaserScan` masks them.
         odom_T_base
-            Odometry pose of ``base_link`` at the scan's time.
+            Odometry pose of ``base_link`` at the scan's time (the wheel odometry; with
+            ``laser_odometry`` it is the laser odometry's initial guess and fallback).
         """
         index = len(self._step_of_scan)
         o = self.options
+        if o.laser_odometry:
+            if self._laser_odometry is None:
+                self._laser_odometry = LaserOdometry(base_T_laser=self.base_T_laser, start=odom_T_base)
+            odom_T_base = self._laser_odometry.update(scan, odom_T_base).odom_T_base
         match_pts, match_dirs, trace_pts, trace_hit = self._beams(scan)
         if self._last_odom is None:
             if trace_pts.shape[0] == 0 or match_pts.shape[0] == 0:
