@@ -172,20 +172,25 @@ def test_the_laser_odometry_moves_the_filter_where_the_wheels_report_nothing(wor
     wheels = run(scans, stuck, particles=10, laser_odometry=False)
     assert len(wheels.steps) == 1 and position_errors(truth, wheels.trajectory()).max() > 4.0
     assert len(laser.steps) > 10
+    assert laser.stats["motion_input"] == "laser odometry" and wheels.stats["motion_input"] == "wheel odometry"
+    assert laser.stats["filter_steps"] == len(laser.steps) and laser.stats["laser_odometry_fallbacks"] < 5
     e = position_errors(truth, laser.trajectory())
     assert e.mean() < 0.1 and e.max() < 0.3
 
 
 def test_a_biased_wheel_heading_does_not_bend_the_map(world):
-    # wheel odometry turning 8 degrees per metre too far: the laser odometry the filter moves
-    # on is scan-matched, so the trajectory and map stay on the walls
+    # wheel odometry turning 20 degrees per metre too far (0.17 rad per filter step, beyond what
+    # the proposal's climb can pull back against its motion prior): on the scan-matched laser
+    # odometry the trajectory and the map stay on the walls; on the wheels they bend
     truth, scans, _ = world
-    bent = drifting_odometry(truth, np.random.default_rng(3), scale=1.0, drift_deg_per_m=8.0)
-    assert position_errors(truth, bent).max() > 2.0
+    bent = drifting_odometry(truth, np.random.default_rng(3), scale=1.0, drift_deg_per_m=20.0)
+    assert position_errors(truth, bent).max() > 3.0
     slam = run(scans, bent, particles=10)
-    assert position_errors(truth, slam.trajectory()).max() < 0.2
+    assert position_errors(truth, slam.trajectory()).max() < 0.15
     grid = slam.grid()
     assert np.mean(distance_to_walls(grid.cell_to_world(np.argwhere(grid.occupied_mask()))) < 0.15) > 0.9
+    wheels = run(scans, bent, particles=10, laser_odometry=False)
+    assert position_errors(truth, wheels.trajectory()).max() > 0.3
 
 
 # --------------------------------------------------------------------------- resampling

@@ -698,6 +698,18 @@ class RbpfSlam:
         """Scans that had no valid reading: attached by odometry, not filtered."""
         return self._scans_without_beams
 
+    @property
+    def stats(self) -> dict:
+        """What the run did, for a report: filter steps, resamplings, scans without a valid beam,
+        the motion input (``"laser odometry"`` or ``"wheel odometry"``) and, with the laser
+        odometry, the scan matches that failed and fell back on the wheel increment."""
+        out = {"filter_steps": len(self._steps), "resamplings": int(sum(s.resampled for s in self._steps)),
+               "scans_without_beams": self._scans_without_beams,
+               "motion_input": "laser odometry" if self.options.laser_odometry else "wheel odometry"}
+        if self._laser_odometry is not None:
+            out["laser_odometry_fallbacks"] = self._laser_odometry.failures
+        return out
+
     def memory(self) -> TileMemory:
         """Tiles and bytes of the particles' shared maps (see :mod:`seeknav.slam.rbpf_map`)."""
         return self._maps.memory()
