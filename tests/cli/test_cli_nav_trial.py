@@ -196,11 +196,12 @@ def test_the_particle_filter_localizer_takes_a_wheel_slip_out_of_the_odometry_it
     assert math.dist(loc.pose(slipped).translation, (start @ slipped).translation) < 1e-9
     loc.stuck(start, slipped)
     assert math.dist(loc.pose(slipped).translation, start.translation) < 1e-9
-    # then the robot really drives 50 cm: the filter step starts from where the robot stood
-    moved = start @ Pose2(0.5, 0.0, 0.0)
-    loc.update(scan_at(moved, 2.0), slipped @ Pose2(0.5, 0.0, 0.0))
+    # then the robot really drives 60 cm (past the filter's 0.5 m step also as its laser odometry
+    # measures it): the filter step starts from where the robot stood
+    moved = start @ Pose2(0.6, 0.0, 0.0)
+    loc.update(scan_at(moved, 2.0), slipped @ Pose2(0.6, 0.0, 0.0))
     assert loc.slam.steps[-1].scan_index == 1  # a filter step, not an odometry carry-over
-    assert math.dist(loc.pose(slipped @ Pose2(0.5, 0.0, 0.0)).translation, moved.translation) < 0.05
+    assert math.dist(loc.pose(slipped @ Pose2(0.6, 0.0, 0.0)).translation, moved.translation) < 0.05
 
 
 @pytest.mark.slow
