@@ -10,7 +10,8 @@ the log's scans, judged by the metric of that paper as Cartographer's
 - the raw wheel odometry of the log;
 - seeknav's laser odometry (``seeknav odom``: PLICP scan to scan);
 - seeknav's pose-graph SLAM (``seeknav slam``, the default method);
-- seeknav's Rao-Blackwellized particle filter (``seeknav slam --method gmapping``).
+- seeknav's Rao-Blackwellized particle filter (``seeknav slam --method gmapping``; it moves on
+  the laser odometry, ``RbpfOptions.laser_odometry``).
 
 Each seeknav run is a fresh process (its peak memory is its own) that first runs 30 scans to
 load numba's cached kernels. ms per scan is the wall time of the run over the scans; CPU ms
