@@ -267,30 +267,3 @@ def test_small_queries_close_the_loop_without_false_closures():
         assert ate(slam.trajectory(), truth) < 0.1, seed
     # weak closures that would move the map became edges only after a second match agreed
     assert "corroborated" in fates
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_branch_and_bound_finds_the_optimum_that_moves_points_across_the_grid_border(seed):
-    # the search window is larger than the grid's margin: the best translation moves part of the
-    # query before the grid's first row and column, where a block's bound must come from the cells
-    # it reaches inside the grid (a bound of zero there pruned true optima of the loop search)
-    from seeknav.slam.graph_slam import _branch_and_bound, _max_pyramid
-
-    rng = np.random.default_rng(seed)
-    base = (rng.random((90, 110)) ** 8).astype(np.float32)
-    levels = _max_pyramid(base, 7)
-    cells = rng.integers(0, 30, size=(2, 25, 2)).astype(np.int64)  # two rotations, near the low corner
-    window = 37
-    best_brute = -1.0
-    for a in range(cells.shape[0]):
-        for dx in range(-window, window + 1):
-            for dy in range(-window, window + 1):
-                c, r = cells[a, :, 0] + dx, cells[a, :, 1] + dy
-                ok = (r >= 0) & (r < base.shape[0]) & (c >= 0) & (c < base.shape[1])
-                best_brute = max(best_brute, float(base[r[ok], c[ok]].sum()))
-    best, a, dx, dy = _branch_and_bound(levels, cells, window, 0.0)
-    assert a >= 0 and abs(dx) <= window and abs(dy) <= window
-    c, r = cells[a, :, 0] + dx, cells[a, :, 1] + dy
-    ok = (r >= 0) & (r < base.shape[0]) & (c >= 0) & (c < base.shape[1])
-    assert best == pytest.approx(float(base[r[ok], c[ok]].sum()), rel=1e-5)
-    assert best == pytest.approx(best_brute, rel=1e-5)

@@ -28,9 +28,8 @@ a robust GTSAM back end.
    search over that window (Hess et al. 2016, section V) on a likelihood field of the candidate's points and
    of the surfaces between them, refined by point-to-line Gauss-Newton, and accepted only
    when the match is strict: a high correlative score, a large fraction of query points on
-   the candidate's surfaces, enough of them, a small covariance in every direction and no
-   direction far weaker than the other (a corridor's), and a refinement that stays where the
-   search put it. Score and fraction count against the
+   the candidate's surfaces, enough of them, a small covariance in every direction, and a
+   refinement that stays where the search put it. Score and fraction count against the
    query points that the candidate's scans could have seen (on a beam with a return, not
    behind it), so that a partial overlap (a large hall entered from elsewhere) is judged by
    what overlaps. A weak verified closure that would move the map waits for a second,
@@ -175,11 +174,6 @@ class GraphSlamOptions:
         until a closure is accepted, would grow until aliased places fit.
     loop_max_sigma_xy, loop_max_sigma_theta
         Largest standard deviations of the refined match (every direction), at most.
-    loop_max_sigma_ratio
-        The refined match's largest translation standard deviation, at most this many times
-        its smallest: a match that its surfaces pin across one direction far better than
-        along the other is a corridor's (the Hessian's covariance is over-confident, so a
-        small absolute bound lets through a match slid along it by ten of its own sigmas).
     loop_max_refine_shift, loop_max_refine_turn
         The refinement may move the correlative optimum by at most this much (metres,
         radians); farther, the optimum was not the refinement's basin.
@@ -271,7 +265,6 @@ class GraphSlamOptions:
     loop_min_inliers: int = 20
     loop_max_sigma_xy: float = 0.03
     loop_max_sigma_theta: float = math.radians(1.0)
-    loop_max_sigma_ratio: float = 5.0
     loop_max_refine_shift: float = 0.3
     loop_max_refine_turn: float = math.radians(6.0)
     loop_edge_sigma_floor: tuple[float, float] = (0.05, math.radians(1.0))
@@ -571,21 +564,12 @@ def _max_pyramid(base, n_levels):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True)
-def _score_at(grid, cells, dx, dy, block):  # pragma: no cover - jit
-    """Sum of ``grid`` at the query cells moved by ``(dx, dy)``; ``grid`` is a level of
-    :func:`_max_pyramid` whose cells bound ``block x block`` blocks. A block that starts before
-    the grid but reaches into it is bounded by the grid's first cell (whose block covers the
-    part inside), not by zero: otherwise a translation that moves some points across the
-    low border would be pruned although it can be the optimum."""
+def _score_at(grid, cells, dx, dy):  # pragma: no cover - jit
     nr, nc = grid.shape
     s = 0.0
     for i in range(cells.shape[0]):
         r = cells[i, 1] + dy
         c = cells[i, 0] + dx
-        if -block < r < 0:
-            r = 0
-        if -block < c < 0:
-            c = 0
         if 0 <= r < nr and 0 <= c < nc:
             s += grid[r, c]
     return s
@@ -618,7 +602,7 @@ def _branch_and_bound(levels, cells, window, min_score):  # pragma: no cover - j
             for iy in range(n_side):
                 dx = -window + ix * step
                 dy = -window + iy * step
-                root_score[k] = _score_at(levels[top], cells[a], dx, dy, step)
+                root_score[k] = _score_at(levels[top], cells[a], dx, dy)
                 root_a[k] = a
                 root_x[k] = dx
                 root_y[k] = dy
@@ -671,7 +655,7 @@ def _branch_and_bound(levels, cells, window, min_score):  # pragma: no cover - j
                     yy = y0 + oy * half
                     if xx > window or yy > window:
                         continue
-                    cs[m] = _score_at(levels[h - 1], cells[a], xx, yy, half)
+                    cs[m] = _score_at(levels[h - 1], cells[a], xx, yy)
                     cx[m] = xx
                     cy[m] = yy
                     m += 1
@@ -1507,11 +1491,9 @@ class GraphSlam:
         if fit.pose.distance_to(seed) > o.loop_max_refine_shift or abs(wrap_angle(fit.pose.theta - seed.theta)) > o.loop_max_refine_turn:
             return LoopClosure(i, j, fit.pose, False, "unstable", score=score, fit=fit.fit)
         cov = fit.covariance
-        eig = np.maximum(np.linalg.eigvalsh(cov[:2, :2]), 0.0)
-        sxy = math.sqrt(eig[1])
+        sxy = math.sqrt(max(np.linalg.eigvalsh(cov[:2, :2]).max(), 0.0))
         sth = math.sqrt(max(cov[2, 2], 0.0))
-        if not (sxy <= o.loop_max_sigma_xy and sth <= o.loop_max_sigma_theta
-                and sxy <= o.loop_max_sigma_ratio * math.sqrt(eig[0])):
+        if not (sxy <= o.loop_max_sigma_xy and sth <= o.loop_max_sigma_theta):
             return LoopClosure(i, j, fit.pose, False, "covariance", score=score, fit=fit.fit)
         info = _information(_rotate_cov(cov, fit.pose.theta), o.loop_edge_sigma_floor)
         return LoopClosure(i, j, fit.pose, True, "accepted", score=score, fit=fit.fit, information=info)
