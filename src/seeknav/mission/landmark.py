@@ -53,7 +53,7 @@ from seeknav.planning.contacts import ContactMemory
 from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot, RobotFault, bumped
 from seeknav.sensors.laser import LaserScan
-from seeknav.slam.ekf import EkfSlam, LandmarkEstimate
+from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, OdometryMotionModel
 from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.target import locate_target, verify_board
 from seeknav.vision.affine_views import DEFAULT_TILTS
@@ -199,6 +199,13 @@ class LandmarkMissionConfig:
         heading, in 15-degree steps).
     scan_max_age
         Seconds between a camera frame and the scan that may locate what it shows.
+    max_fix_turn_deg
+        A laser fix made while walking updates EKF-SLAM only when the heading estimate turned by
+        at most this much (degrees) from a little before the frame and the scan were taken until
+        now: the fix combines the frame's bearing, the scan's range and the pose now, taken at
+        three moments, and a turning robot (0.5 rad/s in a detour) turns several degrees between
+        them, while the laser localizer lags the turn: at 3.5 m that put a landmark, and with it
+        the pose that stays consistent with it, 15 cm off.
     sensor_timeout
         Seconds without an informative camera frame, or without a laser scan, after which the
         mission stops (``"sensor_failed"``) instead of waiting on.
@@ -210,9 +217,12 @@ class LandmarkMissionConfig:
     arrival_tolerance, arrival_tries
         At the safe distance by the estimate the robot stops, recognizes the landmark again and
         measures its distance to the board with the laser (a verified fix); it has arrived
-        when that is ``safe_distance`` within ``arrival_tolerance`` metres. Otherwise it walks
-        the difference (or backs off a little when it cannot see the landmark) and measures
-        again, ``arrival_tries`` times at most; then it says it cannot confirm and stops.
+        when that is ``safe_distance`` within half ``arrival_tolerance`` metres, or within the
+        whole tolerance when it cannot get closer to the mark (the last try, or the way
+        blocked): a stop at the tolerance's edge would be outside it with the next centimetre
+        of the laser's noise. Otherwise it walks the difference (or backs off a little when it
+        cannot see the landmark) and measures again, ``arrival_tries`` times at most; then it
+        says it cannot confirm and stops.
     stall_after, max_stalls
         An approach that gets no closer (by 5 cm) for ``stall_after`` seconds, the way blocked
         where no detour is free, steps aside (``sidestep``) and looks again, ``max_stalls``
@@ -261,6 +271,7 @@ class LandmarkMissionConfig:
     body_radius: float = 0.2
     clearance: float = 0.06
     scan_max_age: float = 0.25
+    max_fix_turn_deg: float = 1.5
     sensor_timeout: float = 5.0
     moved_distance: float = 0.4
     max_relocations: int = 2
@@ -500,7 +511,10 @@ class LandmarkMission(TracedMission):
                 walked = math.hypot(step.x, step.y)
                 # walk odometry reports the walk as planned (the calibrated drift is in the
                 # model); the laser measures the walk as it was
-                self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
+                if isinstance(getattr(self.ekf, "motion", None), OdometryMotionModel):
+                    self.ekf.predict(step)  # an increment whose error grows with the motion it measures
+                else:
+                    self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
                 self._path_length += walked
                 self._walked_since_map += walked
                 if walked > 1e-3:
@@ -560,6 +574,17 @@ class LandmarkMission(TracedMission):
         features = self.extractor.detect_and_describe(frame.image)
         return features, [(name, self.landmarks[name].recognizer.detect_features(features, rng=self.rng))
                           for name in names]
+
+    def _steady_since(self, stamp: float, *, margin: float = 0.2) -> bool:
+        """Whether the heading estimate has turned by at most ``max_fix_turn_deg`` from
+        ``margin`` seconds before ``stamp`` (seconds, robot clock) until now."""
+        limit, theta = math.radians(self.config.max_fix_turn_deg), self.pose.theta
+        for t, pose, _ in reversed(self.poses):
+            if abs(float(wrap_angle(pose.theta - theta))) > limit:
+                return False
+            if t < stamp - margin:
+                break
+        return True
 
     def _scan_matches(self, frame: CameraFrame) -> bool:
         """Whether the latest scan was taken with ``frame`` (lost scans leave it stale)."""
@@ -838,7 +863,11 @@ class LandmarkMission(TracedMission):
             hit = self._recognize(frame, [self.target])
             if hit is not None:
                 self._last_seen = now
-                self._observe(self.target, hit[1], frame)
+                if self._steady_since(min(frame.stamp, self._scan.stamp if self._scan is not None else frame.stamp)):
+                    self._observe(self.target, hit[1], frame)
+                else:
+                    self._log("fix-skipped", f"{self.target}: turning (more than {cfg.max_fix_turn_deg:.1f} deg "
+                                             f"since the frame), no fix")
         target = self._landmark_position(self.target)
         if target is None:
             self._enter("search")
@@ -1056,12 +1085,9 @@ class LandmarkMission(TracedMission):
             return
         measured = located.observation.range
         error = measured - cfg.safe_distance
-        if abs(error) <= cfg.arrival_tolerance:
-            self.ekf.update([located.observation])
-            self.arrivals.append({"landmark": name, "t": round(self.robot.now(), 3), "laser_distance_m": round(measured, 3),
-                                  "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
-            self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
-            self._arrived()
+        within = abs(error) <= cfg.arrival_tolerance
+        if within and (abs(error) <= 0.5 * cfg.arrival_tolerance or self._verify_tries >= cfg.arrival_tries):
+            self._arrival_verified(name, located)
             return
         if self._verify_tries >= cfg.arrival_tries:
             self._unverified(name, f"the laser puts its board {measured:.2f} m away, not {cfg.safe_distance:.2f}")
@@ -1076,11 +1102,23 @@ class LandmarkMission(TracedMission):
         board = (self.landmarks[name].width or 0.6) / 2 + 0.1
         walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)))
         if walk < 0.02:
+            if within:  # as close as the way allows, and within the tolerance
+                self._arrival_verified(name, located)
+                return
             self._unverified(name, f"the laser puts its board {measured:.2f} m away, and the way closer is blocked")
             return
         self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; walking {walk:+.2f} m")
         self.robot.command_step(Pose2(0.0, 0.0, bearing))
         self._start_motion(Pose2(walk, 0.0, 0.0), "verify")
+
+    def _arrival_verified(self, name: str, located) -> None:
+        """The laser measured ``name``'s board at the safe distance: the arrival counts."""
+        measured = located.observation.range
+        self.ekf.update([located.observation])
+        self.arrivals.append({"landmark": name, "t": round(self.robot.now(), 3), "laser_distance_m": round(measured, 3),
+                              "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
+        self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
+        self._arrived()
 
     def _unverified(self, name: str, why: str) -> None:
         """The arrival at ``name`` could not be confirmed: search for it again once, then stop."""
