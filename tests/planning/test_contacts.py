@@ -19,12 +19,33 @@ def test_the_touched_point_is_ahead_when_driving_and_behind_when_backing():
 
 
 def test_a_lone_contact_marks_a_piece_across_the_way_centred_on_it():
-    marks = contact_marks([[2.0, 1.0]], [math.radians(30)], half_length=0.5, spacing=0.05)
+    marks = contact_marks([[2.0, 1.0]], [math.radians(30)], half_length=0.5, spacing=0.05, fan_deg=0)
     # across the direction of travel (30 deg): along 120 deg, through the point, 1 m long
     assert distances_to_line(marks, [2.0, 1.0], [2.0 + math.cos(math.radians(120)), 1.0 + math.sin(math.radians(120))]).max() < 1e-9
     assert np.linalg.norm(marks - [2.0, 1.0], axis=1).max() == pytest.approx(0.5)
     assert np.diff(np.linalg.norm(marks - marks[0], axis=1)).max() <= 0.05 + 1e-9
     assert marks.mean(axis=0) == pytest.approx([2.0, 1.0])
+
+
+def test_a_lone_oblique_contact_is_marked_along_the_pane_it_touched():
+    # a body of radius 0.22 at (5.28, 3.22) heading -53 deg touches a pane along x = 5.5 where its
+    # outline is nearest, (5.5, 3.22), not straight ahead
+    reach, heading = 0.22, math.radians(-53)
+    centre = np.array([5.28, 3.22])
+    point = centre + reach * np.array([math.cos(heading), math.sin(heading)])
+    fan = contact_marks([point], [heading], reach=reach, half_length=0.6, spacing=0.02)
+    single = contact_marks([point], [heading], reach=reach, half_length=0.6, spacing=0.02, fan_deg=0)
+    pane = np.column_stack([np.full(41, 5.5), np.linspace(3.0, 3.8, 41)])  # 0.2 m below to 0.6 m above the touch
+
+    def gap(marks):  # how far each point of the pane is from the nearest mark
+        return np.linalg.norm(pane[:, None, :] - marks[None, :, :], axis=2).min(axis=1)
+
+    # the fan's tangent at 60 deg lies within 7 deg of the pane: every point of it within a body radius
+    assert gap(fan).max() < 0.1
+    # the piece across the heading leaves the pane: 0.27 m along it (where the next plan touched
+    # it again) it is more than a body radius off
+    assert gap(single)[np.argmin(np.abs(pane[:, 1] - 3.49))] > 0.2
+    assert np.linalg.norm(fan - centre, axis=1).min() == pytest.approx(reach, abs=0.02)  # nothing inside the body
 
 
 def test_contacts_along_a_pane_mark_the_pane_from_end_to_end_and_beyond():
@@ -36,16 +57,16 @@ def test_contacts_along_a_pane_mark_the_pane_from_end_to_end_and_beyond():
 
 
 def test_contacts_too_close_or_along_the_line_keep_their_own_pieces():
-    close = contact_marks([[5.0, 3.0], [5.0, 3.1]], [0.0, 0.0], half_length=0.5)
+    close = contact_marks([[5.0, 3.0], [5.0, 3.1]], [0.0, 0.0], half_length=0.5, fan_deg=0)
     assert close[:, 1].max() == pytest.approx(3.6)  # two pieces across x, not a line along y
     assert np.abs(close[:, 0] - 5.0).max() < 1e-9
     # driving along the line through both points: a body cannot hit a pane it drives along
-    along = contact_marks([[5.0, 3.0], [5.0, 3.6]], [math.pi / 2, math.pi / 2], half_length=0.5)
+    along = contact_marks([[5.0, 3.0], [5.0, 3.6]], [math.pi / 2, math.pi / 2], half_length=0.5, fan_deg=0)
     assert np.ptp(along[:, 0]) == pytest.approx(1.0) and set(np.round(along[:, 1], 6)) == {3.0, 3.6}
 
 
 def test_contacts_far_apart_are_separate_obstacles():
-    marks = contact_marks([[0.0, 0.0], [4.0, 0.0]], [0.0, 0.0], half_length=0.3, join_distance=1.5)
+    marks = contact_marks([[0.0, 0.0], [4.0, 0.0]], [0.0, 0.0], half_length=0.3, join_distance=1.5, fan_deg=0)
     assert set(np.round(marks[:, 0], 6)) == {0.0, 4.0}
     assert np.abs(marks[:, 1]).max() == pytest.approx(0.3)
 

@@ -469,10 +469,11 @@ class LandmarkMission(TracedMission):
         self._progress = (0.0, math.inf)  # when the approach last got closer, and how close
         self._return_to: list[NDArray[np.float64]] = []  # waypoints still to walk back to (look again)
         # where the bumper touched something, and the obstacle marks that gives
-        # short pieces: the walk detours locally (within 0.8 m, 90 degrees either way), and a
-        # long piece across its way left it no free heading before a stool
+        # short pieces, one across the way (no fan): the walk detours locally (within 0.8 m, 90
+        # degrees either way), a long piece across its way left it no free heading before a
+        # stool, and with the one piece each unseen obstacle of the clutter was touched once
         self.contacts = ContactMemory(reach=self.config.body_radius + 0.02, keep_clear=self.config.body_radius,
-                                      half_length=0.25)
+                                      half_length=0.25, fan_deg=0.0)
         self._last_fix: dict[str, tuple[float, NDArray[np.float64]]] = {}  # time and map point of the last verified fix
         self._verify_tries = 0
         self._verify_frames = 0

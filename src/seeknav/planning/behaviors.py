@@ -67,11 +67,15 @@ class Spin:
 
 @dataclass
 class BackUp:
-    """Drive straight backwards ``distance`` metres at ``speed`` m/s; fails after ``timeout`` s."""
+    """Drive straight backwards ``distance`` metres at ``speed`` m/s; fails after ``timeout`` s.
+
+    ``forward=True`` drives forwards instead: away from what a robot touched while backing.
+    """
 
     distance: float = 0.25
     speed: float = 0.1
     timeout: float = 6.0
+    forward: bool = False
     name: str = "backup"
     _start: Pose2 = field(default_factory=Pose2.identity, init=False)
     _t0: float = field(default=0.0, init=False)
@@ -85,7 +89,7 @@ class BackUp:
             return "succeeded", STOP
         if now - self._t0 > self.timeout:
             return "failed", STOP
-        return "running", VelocityCommand(-abs(self.speed), 0.0)
+        return "running", VelocityCommand(abs(self.speed) if self.forward else -abs(self.speed), 0.0)
 
 
 @dataclass

@@ -43,7 +43,8 @@ def touched_point(map_T_base_xy_theta: ArrayLike, *, reach: float, forward: bool
 
 def contact_marks(points: ArrayLike, headings: ArrayLike, *, half_length: float = 0.6,
                   join_distance: float = 1.5, extend: float = 0.6, min_span: float = 0.3,
-                  max_glance_deg: float = 75.0, spacing: float = 0.05,
+                  max_glance_deg: float = 75.0, spacing: float = 0.05, reach: float = 0.0,
+                  fan_deg: float = 60.0, fan_step_deg: float = 30.0,
                   keep_clear: tuple[ArrayLike, float] | None = None) -> NDArray[np.float64]:
     """Points to mark as obstacle for a set of contacts.
 
@@ -54,8 +55,8 @@ def contact_marks(points: ArrayLike, headings: ArrayLike, *, half_length: float 
     headings
         ``(N,)`` the direction of travel at each contact, radians (backing: the heading plus pi).
     half_length
-        A lone contact marks a straight piece this long (metres) either way of its point,
-        across its direction of travel.
+        A lone contact marks straight pieces this long (metres) either way of its point: one
+        across its direction of travel and, with ``fan_deg``, the fan described there.
     join_distance
         Contacts closer than this (metres, chained) are one straight obstacle: the line fitted
         through them (total least squares) is marked from its first to its last point and
@@ -65,6 +66,16 @@ def contact_marks(points: ArrayLike, headings: ArrayLike, *, half_length: float 
         otherwise each contact marks its own piece.
     spacing
         Distance between marked points along a piece, metres (a costmap cell or less).
+    reach, fan_deg, fan_step_deg
+        A round body that runs into a flat obstacle at an angle touches it where its outline
+        is nearest, off its heading by the angle of incidence; which angle, one contact does not
+        tell. A lone contact therefore also marks the tangents to the body's outline (the circle
+        of radius ``reach`` about the centre ``reach`` behind the touched point) at every
+        ``fan_step_deg`` up to ``fan_deg`` either side of the heading, each ``half_length``
+        either way of its tangent point: whatever the pane's angle within the fan, one of
+        them lies along it. With the piece across the heading alone, a pane hit at 50 degrees
+        near its end was marked along a line that left it after 0.1 m, and the next plan hit it
+        again 0.27 m further on. ``fan_deg=0``: the piece across the heading only.
     keep_clear
         ``(centre, radius)``: no mark within ``radius`` metres of ``centre`` (``(2,)``, such as
         where the body stands now: nothing stands there).
@@ -76,7 +87,7 @@ def contact_marks(points: ArrayLike, headings: ArrayLike, *, half_length: float 
 
     Examples
     --------
-    >>> marks = contact_marks([[1.0, 0.0]], [0.0])          # one contact, driving along +x
+    >>> marks = contact_marks([[1.0, 0.0]], [0.0], fan_deg=0)  # one contact, driving along +x
     >>> bool(np.allclose(marks[:, 0], 1.0)), round(float(np.ptp(marks[:, 1])), 2)
     (True, 1.2)
     """
@@ -112,9 +123,14 @@ def contact_marks(points: ArrayLike, headings: ArrayLike, *, half_length: float 
             if float(np.ptp(along)) >= min_span and bool((facing >= glance).all()):
                 pieces.append(piece(centre, direction, float(along.min()) - extend, float(along.max()) + extend))
                 continue
+        fan = np.radians(np.arange(-fan_deg, fan_deg + 1e-9, fan_step_deg)) if fan_deg > 0 else np.zeros(1)
         for point, heading in zip(members, travel):
-            a = float(heading) + 0.5 * math.pi
-            pieces.append(piece(point, np.array([math.cos(a), math.sin(a)]), -half_length, half_length))
+            centre = point - reach * np.array([math.cos(heading), math.sin(heading)])
+            for off in fan:
+                a = float(heading) + float(off)
+                tangent_point = centre + reach * np.array([math.cos(a), math.sin(a)]) if off else point
+                b = a + 0.5 * math.pi
+                pieces.append(piece(tangent_point, np.array([math.cos(b), math.sin(b)]), -half_length, half_length))
     marks = np.vstack(pieces)
     if keep_clear is not None:
         centre, radius = np.asarray(keep_clear[0], dtype=float).reshape(2), float(keep_clear[1])
@@ -144,7 +160,7 @@ class ContactMemory:
 
     Examples
     --------
-    >>> memory = ContactMemory(reach=0.2, keep_clear=0.18)
+    >>> memory = ContactMemory(reach=0.2, keep_clear=0.18, fan_deg=0)  # the piece across the way only
     >>> memory.add(10.0, Pose2(1.0, 0.0, 0.0)), memory.add(10.1, Pose2(1.0, 0.0, 0.0))
     (True, False)
     >>> len(memory), bool(np.allclose(memory.marks[:, 0], 1.2))
@@ -178,6 +194,6 @@ class ContactMemory:
         self.points.append(touched_point((map_T_base.x, map_T_base.y, map_T_base.theta), reach=self.reach,
                                          forward=forward))
         self.headings.append(map_T_base.theta if forward else map_T_base.theta + math.pi)
-        self.marks = contact_marks(self.points, self.headings, keep_clear=(here, self.keep_clear),
-                                   **self.mark_options)
+        options = {"reach": self.reach, **self.mark_options}
+        self.marks = contact_marks(self.points, self.headings, keep_clear=(here, self.keep_clear), **options)
         return True

@@ -306,7 +306,9 @@ class FrontierExplorer:
             self.unreachable.append(self.target)
             self.state = "selecting"
             return ExploreTick("running", STOP, "selecting", self.target)
-        if now - self._t_check >= self.params.recheck_period:
+        # a recovery runs to its end (a robot backing away from a pane it touched that turned to
+        # a new target where it stood touched the pane again): the frontier is checked after
+        if now - self._t_check >= self.params.recheck_period and self.navigator.state != "recovering":
             self._t_check = now
             if not self._frontier_near(self.target):
                 self.navigator.cancel()

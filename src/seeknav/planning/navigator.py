@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from seeknav.geometry import Pose2, wrap_angle
-from seeknav.planning.behaviors import Behavior, make_behavior
+from seeknav.planning.behaviors import BackUp, Behavior, make_behavior
 from seeknav.planning.costmap import INSCRIBED, Costmap
 from seeknav.planning.errors import PlanningError
 from seeknav.planning.follower import STOP, PurePursuitParams, RegulatedPurePursuit, VelocityCommand
@@ -261,6 +261,7 @@ class Navigator:
         self.events: list[NavEvent] = []
         self.reason: str | None = None
         self._behavior: Behavior | None = None
+        self._contact_backup: Behavior | None = None  # the recovery of the last contact
         self._recoveries = 0
         self._trigger = ""
         self._t_goal = 0.0
@@ -276,10 +277,13 @@ class Navigator:
         if not np.isfinite(g).all():
             raise ValueError(f"goal must be finite, got {g}")
         self.goal = g
-        self.state = "planning"
+        # backing away from a contact goes on under a new goal: turning towards it where the
+        # body stands (still touching) touched the pane again at the same place
+        backing = self.state == "recovering" and self._behavior is not None and self._behavior is self._contact_backup
+        self.state = "recovering" if backing else "planning"
         self.path = None
         self.reason = None
-        self._behavior = None
+        self._behavior = self._behavior if backing else None
         self._recoveries = 0
         self._t_goal = now
         self._t_plan = -math.inf
@@ -397,14 +401,21 @@ class Navigator:
     def contact(self, now: float, map_T_base: Pose2, *, forward: bool = True) -> NavTick:
         """The body touched something (a bumper): mark the arc just ahead of it (behind it when
         ``forward`` is False) as an obstacle, record a :class:`StuckEvent` and recover, then
-        replan around it. Returns the tick to command now."""
+        replan around it. Returns the tick to command now.
+
+        The recovery from a contact is always to back away from it (drive forwards after a
+        contact behind), whichever recovery the list would give next: a robot that spins or
+        waits where it stands still touches the pane, and its next move along the new plan
+        touches it again at the same place (a second contact with a pane the first one marked).
+        """
         self._on_stuck(now, now, map_T_base @ Pose2(-1e-3 if forward else 1e-3, 0.0, 0.0), map_T_base)
         self.events.append(NavEvent(now, "contact", "stuck", "the bumper"))
         if self.state in ("idle", "succeeded", "failed") or self.goal is None:
             return NavTick("idle" if self.state == "idle" else self.state, STOP, self.state, self.reason)  # type: ignore[arg-type]
         if self.state == "recovering":  # already backing off: the mark is enough
             return NavTick("running", STOP, "recovering")
-        return self._recover(now, map_T_base, "stuck")
+        self._contact_backup = BackUp(forward=not forward)
+        return self._recover(now, map_T_base, "stuck", behavior=self._contact_backup)
 
     def _on_stuck(self, now: float, since: float, then: Pose2, map_T_base: Pose2) -> None:
         """Mark an arc just ahead of where the robot got stuck (the side it was driving to)."""
@@ -442,13 +453,16 @@ class Navigator:
         cmd = self.follower.compute(map_T_base, obstacle_distance=obstacle)
         return NavTick("running", cmd, "following")
 
-    def _recover(self, now: float, map_T_base: Pose2, reason: str, detail: str = "") -> NavTick:
+    def _recover(self, now: float, map_T_base: Pose2, reason: str, detail: str = "", *,
+                 behavior: Behavior | None = None) -> NavTick:
+        """Start the next recovery behaviour (``behavior`` instead of the list's next one, where
+        given), or fail after ``max_recoveries``."""
         p = self.params
         if self._recoveries >= p.max_recoveries or not p.recoveries:
             return self._fail(now, reason, detail)
-        name = p.recoveries[self._recoveries % len(p.recoveries)]
+        name = p.recoveries[self._recoveries % len(p.recoveries)] if behavior is None else behavior.name
         self._recoveries += 1
-        self._behavior = make_behavior(name)
+        self._behavior = make_behavior(name) if behavior is None else behavior
         self._behavior.start(map_T_base, now)
         self.events.append(NavEvent(now, "recovery", reason, name))
         self.state = "recovering"
