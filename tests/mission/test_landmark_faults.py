@@ -99,12 +99,27 @@ def test_spurious_echoes_neither_block_the_way_nor_fake_an_arrival(run_landmark_
     "reached" 2.55 m away). Filtered for the corridor check alone, they were still the only
     returns along the bearing of B beyond the laser's reach and put B within the safe distance
     (seed 1: "arrived" 4.2 m away). Returns that no neighbouring beam confirms are dropped from
-    the scan the mission reads."""
+    the scan the mission reads. The arrivals are judged by the laser's distance to the board,
+    and that distance is the honest one: at all six arrivals of both seeds it is the robot's
+    true distance to the poster's centre within 3 mm (seed 0 stopped 0.37 m from B with the
+    laser saying 0.369, not 0.30: the estimate, not the laser, was off, and the arrival now
+    walks the difference when the laser says more than half the tolerance)."""
     mission, _, sim, _ = run_landmark_mission(nao_with("laser: {spurious_prob: 0.02}"), seed, max_time=150.0)
     assert sim.truth.faults()["spurious_beams"] > 5000
     assert mission.status == "succeeded" and mission.visited == ["F1", "F2", "B"]
     assert sim.truth.bumps() == 0
-    truth, b = sim.truth.pose(), sim.world.poster("B").center
-    # it stopped at B for real: at the safe distance within the arrival's tolerance (the fault
-    # this guards against put B 4.2 m away)
-    assert abs(math.hypot(b[0] - truth.x, b[1] - truth.y) - 0.30) <= mission.config.arrival_tolerance
+    truth = sim.truth.trajectory()
+    stamps = np.array([t.stamp for t in truth])
+    assert [a["landmark"] for a in mission.arrivals] == ["F1", "F2", "B"]
+    for arrival in mission.arrivals:
+        pose = truth[int(np.argmin(np.abs(stamps - arrival["t"])))].map_T_base
+        centre = sim.world.poster(arrival["landmark"]).center
+        true_distance = math.hypot(centre[0] - pose.x, centre[1] - pose.y)
+        # the laser's board distance, which the arrival is judged by, is the true one: the
+        # echoes neither shorten it nor fake it (the fault this guards against put B 4.2 m away)
+        assert abs(arrival["laser_distance_m"] - true_distance) <= 0.02
+        # and it stopped at the safe distance for real: within half the tolerance by the laser
+        # (an arrival settles there when it can walk the difference), within the tolerance by
+        # the truth
+        assert abs(arrival["laser_distance_m"] - 0.30) <= 0.5 * mission.config.arrival_tolerance + 1e-9
+        assert abs(true_distance - 0.30) <= mission.config.arrival_tolerance
