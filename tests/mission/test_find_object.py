@@ -224,9 +224,16 @@ def test_contacts_mark_every_costmap_the_robot_plans_on_now_and_later():
     assert len(mission.contacts) == 1
     marks = mission.explorer.navigator.costmap.marks
     ahead = start.transform_points(np.array([[scenario.robot.radius + 0.025, 0.0]]))[0]
-    # a piece across the way, through the touched point, none of it where the body stands
+    # a piece across the way through the touched point, and the tangents to the body's outline
+    # 30 and 60 degrees either side (a pane hit at an angle is touched off the heading), each
+    # 0.6 m either way; none of it where the body stands
     across = (marks - ahead) @ np.array([math.cos(start.theta), math.sin(start.theta)])
-    assert np.abs(across).max() < 1e-6 and np.linalg.norm(marks - ahead, axis=1).max() == pytest.approx(0.6)
+    on_piece = np.abs(across) < 1e-6
+    assert np.linalg.norm(marks[on_piece] - ahead, axis=1).max() == pytest.approx(0.6)
+    offsets = start.theta + np.radians([-60.0, -30.0, 30.0, 60.0])
+    along_normals = (marks - start.translation) @ np.column_stack([np.cos(offsets), np.sin(offsets)]).T
+    on_tangent = np.abs(along_normals - (scenario.robot.radius + 0.025)) < 1e-6
+    assert on_tangent.any(axis=0).all() and (on_piece | on_tangent.any(axis=1)).all()
     assert np.linalg.norm(marks - start.translation, axis=1).min() >= scenario.robot.radius
     later = mission._new_navigator(0.1)  # a navigator made afterwards (going closer, approaching)
     assert len(later.costmap.marks) == len(marks)

@@ -273,3 +273,40 @@ def test_an_approach_that_gets_no_closer_steps_aside_and_then_stops_with_its_lin
     assert sum(e.event == "stalled" for e in mission.trace) == 2
     assert any(e.event == "sidestep" for e in mission.trace)
     assert "stalled 2 times" in mission.reason
+
+
+def test_nothing_in_view_where_a_landmark_was_reached_walks_back_and_looks_again(run_landmark_mission):
+    """The shipped room with the landmarks moved (the benchmark's ``moved`` scene), seed 3: from
+    where the robot reached F1, a full turn recognizes nothing (F2 had been seen once, from
+    0.4 m to the side, and its fix rejected). The paper's mission gives up there; the walk it came
+    by was free, so it walks back half of it, looks again, and goes on."""
+    import yaml
+
+    from seeknav.sim.scenario import scenario_path
+
+    moved = yaml.safe_load(scenario_path("nao-three-landmarks").read_text())
+    moved["landmarks"] = [
+        {"name": "F1", "role": "forward", "texture": "boat.png", "center": [2.2, 2.9], "facing_deg": 200,
+         "width": 0.6, "bottom": 0.25},
+        {"name": "F2", "role": "forward", "texture": "box.png", "center": [4.9, 1.2], "facing_deg": 150,
+         "width": 0.6, "bottom": 0.25},
+        {"name": "B", "role": "back", "texture": "graf.png", "center": [0.25, 2.8], "facing_deg": -10,
+         "width": 0.6, "bottom": 0.25},
+    ]
+    moved["robot"]["start"] = {"x": 1.0, "y": 1.4, "theta_deg": 180}
+    scenario = parse_scenario(yaml.safe_dump(moved))
+    gave_up, speaker, _, _ = run_landmark_mission(
+        scenario, 3, max_time=200.0, config=LandmarkMissionConfig(walk_drift_deg_per_m=3.0, max_relocations=0))
+    assert gave_up.status == "failed" and gave_up.visited == ["F1"] and speaker.log[-1].text == LINES["none_found"]
+    mission, speaker, sim, _ = run_landmark_mission(scenario, 3, max_time=200.0)
+    again = [e.detail for e in mission.trace if e.event == "look-again"]
+    assert len(again) == 1 and again[0].startswith("nothing in view after F1")
+    assert LINES["look_again"] in [u.text for u in speaker.log]
+    assert mission.status == "succeeded" and mission.visited == ["F1", "F2", "B"]
+    truth = sim.truth.trajectory()
+    stamps = np.array([t.stamp for t in truth])
+    for arrival in mission.arrivals:
+        pose = truth[int(np.argmin(np.abs(stamps - arrival["t"])))].map_T_base
+        centre = sim.world.poster(arrival["landmark"]).center
+        assert abs(math.hypot(centre[0] - pose.x, centre[1] - pose.y) - 0.30) <= mission.config.arrival_tolerance
+    assert sim.truth.contact_summary()["seen"] == 0

@@ -235,7 +235,11 @@ class LandmarkMissionConfig:
         Times the robot may walk back to look again: when it lost the landmark it was walking to
         and a full search turn finds nothing, it walks back along the way it came (that way was
         free) and searches again: with 2, half-way back first, then to where it last saw the
-        landmark from (0: give up at once, as the paper does).
+        landmark from (0: give up at once, as the paper does). The same when a full turn from
+        where it reached a landmark finds nothing (the next may be out of recognition range
+        from there; in a 12 m corridor the robot gave up at F1 with F2 down the hall): back along
+        the way it walked to that landmark. Before any landmark is reached there is no way
+        back: nothing in a full turn from the start ends the mission.
     walk_drift_deg_per_m
         The walk's systematic heading drift as a calibration measured it (degrees per metre,
         counter-clockwise positive); the motion model of EKF-SLAM expects it when the motion
@@ -803,7 +807,11 @@ class LandmarkMission(TracedMission):
         degrees, less a quarter of one turn step for the turns' own error) has been searched."""
         step = math.radians(self.config.turn_deg)
         if self._searched >= 2 * math.pi - 0.25 * step:
-            if self._lost is not None and self._way_back and self.relocations < self.config.max_relocations:
+            if self._lost is None and self.visited and not self._way_back:
+                # nothing in view from where it reached the last landmark (the next one may be
+                # out of recognition range from there): look from along the way it came, free
+                self._way_back = self._waypoints_back(self._seen_from.get(self.visited[-1], 0))
+            if self._way_back and self.relocations < self.config.max_relocations:
                 self._look_again()
                 return
             self._finish("failed", "none_found",
@@ -999,7 +1007,8 @@ class LandmarkMission(TracedMission):
         n = math.ceil(len(self._way_back) / left)
         points, self._way_back = self._way_back[:n], self._way_back[n:]
         end = points[-1]
-        self._log("look-again", f"{self._lost}: back {len(points)} waypoints to ({end[0]:.2f}, {end[1]:.2f})")
+        what = self._lost or f"nothing in view after {self.visited[-1]}"
+        self._log("look-again", f"{what}: back {len(points)} waypoints to ({end[0]:.2f}, {end[1]:.2f})")
         self._say("look_again")
         self._searched = 0.0
         self._return_to = list(points)
