@@ -199,6 +199,12 @@ class LandmarkMissionConfig:
         heading, in 15-degree steps).
     scan_max_age
         Seconds between a camera frame and the scan that may locate what it shows.
+    reach_margin
+        A fix whose returns come within this many metres of the laser's maximum range is taken
+        as out of reach (the robot walks closer): the board's far part lies beyond what the
+        laser sees, the returns left are its near part, and the fix leans towards them (a
+        corridor's F2 first located at 3.99 m of a 4 m laser was 5 cm off, and the EKF then
+        fitted the pose to that for the rest of the approach: F2 ended 16 cm off).
     max_fix_turn_deg
         A laser fix made while walking updates EKF-SLAM only when the heading estimate turned by
         at most this much (degrees) from a little before the frame and the scan were taken until
@@ -275,6 +281,7 @@ class LandmarkMissionConfig:
     body_radius: float = 0.2
     clearance: float = 0.06
     scan_max_age: float = 0.25
+    reach_margin: float = 0.15
     max_fix_turn_deg: float = 1.5
     sensor_timeout: float = 5.0
     moved_distance: float = 0.4
@@ -605,6 +612,13 @@ class LandmarkMission(TracedMission):
                                     label=name)
         except (TargetNotLocalized, ValueError) as exc:
             self._log("no-laser-fix", f"{name}: {exc}")
+            return None, "out-of-reach"
+        ranges = self._scan.ranges[located.beams]
+        if float(np.nanmax(ranges, initial=located.observation.range)) >= self._scan.range_max - self.config.reach_margin:
+            # part of the board lies beyond what the laser reaches: the returns left are the
+            # near part of it, and the fix is biased towards them
+            self._log("no-laser-fix", f"{name}: its returns come within {self.config.reach_margin:.2f} m of the "
+                                      f"laser's {self._scan.range_max:.1f} m range")
             return None, "out-of-reach"
         check = verify_board(located, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
                              width=self.landmarks[name].width)
