@@ -53,7 +53,7 @@ from seeknav.planning.contacts import ContactMemory
 from seeknav.mission.trace import TracedMission, TraceEvent
 from seeknav.robot import CameraFrame, Robot, RobotFault, bumped
 from seeknav.sensors.laser import LaserScan
-from seeknav.slam.ekf import EkfSlam, LandmarkEstimate
+from seeknav.slam.ekf import EkfSlam, LandmarkEstimate, OdometryMotionModel
 from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.target import locate_target, verify_board
 from seeknav.vision.affine_views import DEFAULT_TILTS
@@ -199,6 +199,19 @@ class LandmarkMissionConfig:
         heading, in 15-degree steps).
     scan_max_age
         Seconds between a camera frame and the scan that may locate what it shows.
+    reach_margin
+        A fix whose returns come within this many metres of the laser's maximum range is taken
+        as out of reach (the robot walks closer): the board's far part lies beyond what the
+        laser sees, the returns left are its near part, and the fix leans towards them (a
+        corridor's F2 first located at 3.99 m of a 4 m laser was 5 cm off, and the EKF then
+        fitted the pose to that for the rest of the approach: F2 ended 16 cm off).
+    max_fix_turn_deg
+        A laser fix made while walking updates EKF-SLAM only when the heading estimate turned by
+        at most this much (degrees) from a little before the frame and the scan were taken until
+        now: the fix combines the frame's bearing, the scan's range and the pose now, taken at
+        three moments, and a turning robot (0.5 rad/s in a detour) turns several degrees between
+        them, while the laser localizer lags the turn: at 3.5 m that put a landmark, and with it
+        the pose that stays consistent with it, 15 cm off.
     sensor_timeout
         Seconds without an informative camera frame, or without a laser scan, after which the
         mission stops (``"sensor_failed"``) instead of waiting on.
@@ -210,9 +223,12 @@ class LandmarkMissionConfig:
     arrival_tolerance, arrival_tries
         At the safe distance by the estimate the robot stops, recognizes the landmark again and
         measures its distance to the board with the laser (a verified fix); it has arrived
-        when that is ``safe_distance`` within ``arrival_tolerance`` metres. Otherwise it walks
-        the difference (or backs off a little when it cannot see the landmark) and measures
-        again, ``arrival_tries`` times at most; then it says it cannot confirm and stops.
+        when that is ``safe_distance`` within half ``arrival_tolerance`` metres, or within the
+        whole tolerance when it cannot get closer to the mark (the last try, or the way
+        blocked): a stop at the tolerance's edge would be outside it with the next centimetre
+        of the laser's noise. Otherwise it walks the difference (or backs off a little when it
+        cannot see the landmark) and measures again, ``arrival_tries`` times at most; then it
+        says it cannot confirm and stops.
     stall_after, max_stalls
         An approach that gets no closer (by 5 cm) for ``stall_after`` seconds, the way blocked
         where no detour is free, steps aside (``sidestep``) and looks again, ``max_stalls``
@@ -225,7 +241,11 @@ class LandmarkMissionConfig:
         Times the robot may walk back to look again: when it lost the landmark it was walking to
         and a full search turn finds nothing, it walks back along the way it came (that way was
         free) and searches again: with 2, half-way back first, then to where it last saw the
-        landmark from (0: give up at once, as the paper does).
+        landmark from (0: give up at once, as the paper does). The same when a full turn from
+        where it reached a landmark finds nothing (the next may be out of recognition range
+        from there; in a 12 m corridor the robot gave up at F1 with F2 down the hall): back along
+        the way it walked to that landmark. Before any landmark is reached there is no way
+        back: nothing in a full turn from the start ends the mission.
     walk_drift_deg_per_m
         The walk's systematic heading drift as a calibration measured it (degrees per metre,
         counter-clockwise positive); the motion model of EKF-SLAM expects it when the motion
@@ -261,6 +281,8 @@ class LandmarkMissionConfig:
     body_radius: float = 0.2
     clearance: float = 0.06
     scan_max_age: float = 0.25
+    reach_margin: float = 0.15
+    max_fix_turn_deg: float = 1.5
     sensor_timeout: float = 5.0
     moved_distance: float = 0.4
     max_relocations: int = 2
@@ -458,10 +480,11 @@ class LandmarkMission(TracedMission):
         self._progress = (0.0, math.inf)  # when the approach last got closer, and how close
         self._return_to: list[NDArray[np.float64]] = []  # waypoints still to walk back to (look again)
         # where the bumper touched something, and the obstacle marks that gives
-        # short pieces: the walk detours locally (within 0.8 m, 90 degrees either way), and a
-        # long piece across its way left it no free heading before a stool
+        # short pieces, one across the way (no fan): the walk detours locally (within 0.8 m, 90
+        # degrees either way), a long piece across its way left it no free heading before a
+        # stool, and with the one piece each unseen obstacle of the clutter was touched once
         self.contacts = ContactMemory(reach=self.config.body_radius + 0.02, keep_clear=self.config.body_radius,
-                                      half_length=0.25)
+                                      half_length=0.25, fan_deg=0.0)
         self._last_fix: dict[str, tuple[float, NDArray[np.float64]]] = {}  # time and map point of the last verified fix
         self._verify_tries = 0
         self._verify_frames = 0
@@ -500,7 +523,10 @@ class LandmarkMission(TracedMission):
                 walked = math.hypot(step.x, step.y)
                 # walk odometry reports the walk as planned (the calibrated drift is in the
                 # model); the laser measures the walk as it was
-                self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
+                if isinstance(getattr(self.ekf, "motion", None), OdometryMotionModel):
+                    self.ekf.predict(step)  # an increment whose error grows with the motion it measures
+                else:
+                    self.ekf.predict(step, steps=max(walked / 0.06, 1e-3) if walked > 1e-4 else 1.0)
                 self._path_length += walked
                 self._walked_since_map += walked
                 if walked > 1e-3:
@@ -561,6 +587,17 @@ class LandmarkMission(TracedMission):
         return features, [(name, self.landmarks[name].recognizer.detect_features(features, rng=self.rng))
                           for name in names]
 
+    def _steady_since(self, stamp: float, *, margin: float = 0.2) -> bool:
+        """Whether the heading estimate has turned by at most ``max_fix_turn_deg`` from
+        ``margin`` seconds before ``stamp`` (seconds, robot clock) until now."""
+        limit, theta = math.radians(self.config.max_fix_turn_deg), self.pose.theta
+        for t, pose, _ in reversed(self.poses):
+            if abs(float(wrap_angle(pose.theta - theta))) > limit:
+                return False
+            if t < stamp - margin:
+                break
+        return True
+
     def _scan_matches(self, frame: CameraFrame) -> bool:
         """Whether the latest scan was taken with ``frame`` (lost scans leave it stale)."""
         return self._scan is not None and abs(self._scan.stamp - frame.stamp) <= self.config.scan_max_age
@@ -575,6 +612,13 @@ class LandmarkMission(TracedMission):
                                     label=name)
         except (TargetNotLocalized, ValueError) as exc:
             self._log("no-laser-fix", f"{name}: {exc}")
+            return None, "out-of-reach"
+        ranges = self._scan.ranges[located.beams]
+        if float(np.nanmax(ranges, initial=located.observation.range)) >= self._scan.range_max - self.config.reach_margin:
+            # part of the board lies beyond what the laser reaches: the returns left are the
+            # near part of it, and the fix is biased towards them
+            self._log("no-laser-fix", f"{name}: its returns come within {self.config.reach_margin:.2f} m of the "
+                                      f"laser's {self._scan.range_max:.1f} m range")
             return None, "out-of-reach"
         check = verify_board(located, frame.camera, self._scan, base_T_laser=self.robot.base_T_laser,
                              width=self.landmarks[name].width)
@@ -777,7 +821,11 @@ class LandmarkMission(TracedMission):
         degrees, less a quarter of one turn step for the turns' own error) has been searched."""
         step = math.radians(self.config.turn_deg)
         if self._searched >= 2 * math.pi - 0.25 * step:
-            if self._lost is not None and self._way_back and self.relocations < self.config.max_relocations:
+            if self._lost is None and self.visited and not self._way_back:
+                # nothing in view from where it reached the last landmark (the next one may be
+                # out of recognition range from there): look from along the way it came, free
+                self._way_back = self._waypoints_back(self._seen_from.get(self.visited[-1], 0))
+            if self._way_back and self.relocations < self.config.max_relocations:
                 self._look_again()
                 return
             self._finish("failed", "none_found",
@@ -838,7 +886,11 @@ class LandmarkMission(TracedMission):
             hit = self._recognize(frame, [self.target])
             if hit is not None:
                 self._last_seen = now
-                self._observe(self.target, hit[1], frame)
+                if self._steady_since(min(frame.stamp, self._scan.stamp if self._scan is not None else frame.stamp)):
+                    self._observe(self.target, hit[1], frame)
+                else:
+                    self._log("fix-skipped", f"{self.target}: turning (more than {cfg.max_fix_turn_deg:.1f} deg "
+                                             f"since the frame), no fix")
         target = self._landmark_position(self.target)
         if target is None:
             self._enter("search")
@@ -969,7 +1021,8 @@ class LandmarkMission(TracedMission):
         n = math.ceil(len(self._way_back) / left)
         points, self._way_back = self._way_back[:n], self._way_back[n:]
         end = points[-1]
-        self._log("look-again", f"{self._lost}: back {len(points)} waypoints to ({end[0]:.2f}, {end[1]:.2f})")
+        what = self._lost or f"nothing in view after {self.visited[-1]}"
+        self._log("look-again", f"{what}: back {len(points)} waypoints to ({end[0]:.2f}, {end[1]:.2f})")
         self._say("look_again")
         self._searched = 0.0
         self._return_to = list(points)
@@ -1056,12 +1109,9 @@ class LandmarkMission(TracedMission):
             return
         measured = located.observation.range
         error = measured - cfg.safe_distance
-        if abs(error) <= cfg.arrival_tolerance:
-            self.ekf.update([located.observation])
-            self.arrivals.append({"landmark": name, "t": round(self.robot.now(), 3), "laser_distance_m": round(measured, 3),
-                                  "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
-            self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
-            self._arrived()
+        within = abs(error) <= cfg.arrival_tolerance
+        if within and (abs(error) <= 0.5 * cfg.arrival_tolerance or self._verify_tries >= cfg.arrival_tries):
+            self._arrival_verified(name, located)
             return
         if self._verify_tries >= cfg.arrival_tries:
             self._unverified(name, f"the laser puts its board {measured:.2f} m away, not {cfg.safe_distance:.2f}")
@@ -1076,11 +1126,23 @@ class LandmarkMission(TracedMission):
         board = (self.landmarks[name].width or 0.6) / 2 + 0.1
         walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)))
         if walk < 0.02:
+            if within:  # as close as the way allows, and within the tolerance
+                self._arrival_verified(name, located)
+                return
             self._unverified(name, f"the laser puts its board {measured:.2f} m away, and the way closer is blocked")
             return
         self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; walking {walk:+.2f} m")
         self.robot.command_step(Pose2(0.0, 0.0, bearing))
         self._start_motion(Pose2(walk, 0.0, 0.0), "verify")
+
+    def _arrival_verified(self, name: str, located) -> None:
+        """The laser measured ``name``'s board at the safe distance: the arrival counts."""
+        measured = located.observation.range
+        self.ekf.update([located.observation])
+        self.arrivals.append({"landmark": name, "t": round(self.robot.now(), 3), "laser_distance_m": round(measured, 3),
+                              "bearing_deg": round(math.degrees(located.observation.bearing), 1)})
+        self._log("arrival-verified", f"{name}: the laser puts its board {measured:.2f} m away")
+        self._arrived()
 
     def _unverified(self, name: str, why: str) -> None:
         """The arrival at ``name`` could not be confirmed: search for it again once, then stop."""
