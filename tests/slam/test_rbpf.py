@@ -193,6 +193,31 @@ def test_a_biased_wheel_heading_does_not_bend_the_map(world):
     assert position_errors(truth, wheels.trajectory()).max() > 0.3
 
 
+def test_a_pose_far_off_the_mapped_walls_is_captured_by_the_wide_search():
+    # the wheel odometry jumps 0.5 m sideways on the way back through mapped space (a slip the
+    # scans do not see): five cells beyond the hill climb's reach, so without the wide capture
+    # every particle keeps the jump and the rest of the loop is 0.4 m off; with it the scan is
+    # matched back onto the particle's own map
+    rng = np.random.default_rng(7)
+    truth = loop_path()
+    scans = [scan_at(p, rng) for p in truth]
+    jump = Pose2(0.0, 0.5, 0.0)
+    odom = [o if i < 200 else o @ jump for i, o in enumerate(truth)]
+    captured = run(scans, odom, particles=10, laser_odometry=False)
+    plain = run(scans, odom, particles=10, laser_odometry=False, capture_radius=0.0)
+    after = slice(210, None)
+    assert position_errors(truth, plain.trajectory())[after].mean() > 0.3
+    assert plain.stats["captures_taken"] == 0
+    assert position_errors(truth, captured.trajectory())[after].mean() < 0.1
+    assert 0 < captured.stats["captures_taken"] <= captured.stats["captures_tried"]
+
+
+def test_no_capture_where_the_scans_fit_the_map(world, filtered):
+    # on a loop whose odometry drifts smoothly the climb keeps every scan on its map: the wide
+    # search never replaces a pose
+    assert filtered.stats["captures_taken"] == 0
+
+
 # --------------------------------------------------------------------------- resampling
 def test_resampling_happens_exactly_when_neff_drops(filtered):
     steps = filtered.steps[1:]
@@ -387,5 +412,9 @@ def test_options_are_validated():
         RbpfOptions(tile_size=24)
     with pytest.raises(ValueError):
         RbpfOptions(max_range=0.0)
+    with pytest.raises(ValueError):
+        RbpfOptions(capture_step_xy=0.0)
+    with pytest.raises(ValueError):
+        RbpfOptions(capture_prior=0.0)
     with pytest.raises(TypeError):
         RbpfSlam(Pose2(), rng=1)  # type: ignore[arg-type]

@@ -20,7 +20,10 @@ the last step (GMapping's ``linearUpdate`` / ``angularUpdate``):
    random); their weighted mean and covariance are the Gaussian approximation of the
    proposal, from which the new pose is drawn. When the match explains fewer than
    ``min_match_fraction`` of the beams (an empty or unseen map), the particle keeps its
-   motion-model sample instead.
+   motion-model sample instead. When the climbed pose matches few beams although the scan
+   ends in mapped cells (an error beyond the climb's reach, as at a loop closed after a long
+   stretch away from the map), a wide correlative search recaptures it (``capture_radius``
+   of :class:`RbpfOptions`; the weight carries the motion model's gross-error mixture).
 3. **Weights** (eq. (19) of [1]): ``w <- w * eta``, ``eta = sum_j tau(x_j)``, with the
    endpoint likelihood field of the particle's map: per beam, ``exp(-d^2 / (2 sigma^2))``
    with ``d`` the distance from the beam's end point to the nearest occupied cell within
@@ -158,6 +161,29 @@ class RbpfOptions:
         and the wrong closure stayed in every descendant's map. The laser odometry costs about
         1 ms per scan. It fails where PLICP is confidently wrong (scans that see one small
         object only); False: the wheel odometry, as GMapping takes it.
+    capture_radius, capture_angle
+        Half-widths (metres, radians) of the wide capture's search window. When a particle's
+        climbed pose matches fewer than ``capture_below`` of the beams although at least
+        ``capture_known`` of them end in observed cells of its map (the scan falls in mapped
+        space but does not fit it: a pose error beyond the climb's reach of ``kernel_size + 1``
+        cells, as where a loop closes after a long stretch away from the map), the scan is
+        scored on the grid of steps ``capture_step_xy`` / ``capture_step_theta`` over that
+        window, against the likelihood over the wider window of ``capture_kernel`` cells
+        (a blurred field, so a grid step lands within its reach); the best grid pose is climbed
+        again, under a motion prior as wide as the window. Its pose is taken when it matches
+        more beams and its ``log tau`` beats the climbed one's under the motion model as a
+        mixture: with probability ``capture_prior`` a gross error of the window's width (the
+        captured particle's weight carries that probability and the wide Gaussian's
+        normalization against the regular one). ``capture_radius=0``: no capture.
+    capture_step_xy, capture_step_theta
+        Grid steps of the wide search, metres and radians.
+    capture_kernel
+        Half-width, in cells, of the nearest-occupied-cell window of the wide search.
+    capture_below, capture_known
+        Fractions of the beams: the capture runs when the climbed pose matches fewer than
+        ``capture_below`` and at least ``capture_known`` end in observed cells.
+    capture_prior
+        Probability of a gross odometry error (the mixture weight above), in ``(0, 1]``.
     model
         The log-odds inverse sensor model of the maps.
     """
@@ -186,6 +212,14 @@ class RbpfOptions:
     min_match_fraction: float = 0.3
     resample_threshold: float = 0.5
     laser_odometry: bool = True
+    capture_radius: float = 1.0
+    capture_angle: float = math.radians(5.0)
+    capture_step_xy: float = 0.1
+    capture_step_theta: float = math.radians(1.0)
+    capture_kernel: int = 2
+    capture_below: float = 0.25
+    capture_known: float = 0.5
+    capture_prior: float = 0.01
     model: LogOddsModel = field(default_factory=LogOddsModel)
 
     def __post_init__(self) -> None:
@@ -211,6 +245,16 @@ class RbpfOptions:
                 raise ValueError(f"RbpfOptions.{name} must be > 0 or None, got {value}")
         if not 0.0 <= self.min_match_fraction <= 1.0:
             raise ValueError(f"RbpfOptions.min_match_fraction must be in [0, 1], got {self.min_match_fraction}")
+        for name in ("capture_step_xy", "capture_step_theta"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"RbpfOptions.{name} must be > 0, got {getattr(self, name)}")
+        if not (self.capture_radius >= 0 and self.capture_angle >= 0 and self.capture_kernel >= 0):
+            raise ValueError("RbpfOptions.capture_radius, capture_angle and capture_kernel must be >= 0")
+        for name in ("capture_below", "capture_known"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"RbpfOptions.{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 0.0 < self.capture_prior <= 1.0:
+            raise ValueError(f"RbpfOptions.capture_prior must be in (0, 1], got {self.capture_prior}")
         if not 0.0 <= self.resample_threshold <= 1.0:
             raise ValueError(f"RbpfOptions.resample_threshold must be in [0, 1], got {self.resample_threshold}")
 
@@ -280,6 +324,17 @@ def low_variance_resample(weights: NDArray[np.float64], *, rng: np.random.Genera
 
 
 # --------------------------------------------------------------------------- kernels
+@numba.njit(cache=True, nogil=True, inline="always")
+def _laser_in_cells(bx, by, bth, mount, x0, y0, inv_res):  # pragma: no cover - jit
+    """The laser's position in cell units of the grid (origin ``x0, y0``) and the cosine and
+    sine of its heading, for the base pose ``(bx, by, bth)`` and the laser's ``mount``."""
+    cb, sb = math.cos(bth), math.sin(bth)
+    lx = ((bx + cb * mount[0] - sb * mount[1]) - x0) * inv_res
+    ly = ((by + sb * mount[0] + cb * mount[1]) - y0) * inv_res
+    lth = bth + mount[2]
+    return lx, ly, math.cos(lth), math.sin(lth)
+
+
 @numba.njit(cache=True, nogil=True)
 def _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, bx, by, bth, mount, xs, ys, fxs, fys,
               kr, inv2s_cells, ll_miss, floor):  # pragma: no cover - jit
@@ -291,11 +346,7 @@ def _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, bx, by, bth, mount,
     Every beam's term is <= 0, so the sum only falls: once it is below ``floor`` the pose
     cannot win and the evaluation stops, returning that partial sum and ``hits = -1``.
     """
-    cb, sb = math.cos(bth), math.sin(bth)
-    lx = ((bx + cb * mount[0] - sb * mount[1]) - x0) * inv_res
-    ly = ((by + sb * mount[0] + cb * mount[1]) - y0) * inv_res
-    lth = bth + mount[2]
-    c, s = math.cos(lth), math.sin(lth)
+    lx, ly, c, s = _laser_in_cells(bx, by, bth, mount, x0, y0, inv_res)
     ll = 0.0
     hits = 0
     mask = (1 << shift) - 1
@@ -372,11 +423,7 @@ def _evaluate_shifted(pool, table, p, shift, x0, y0, inv_res, l_occ, bx, by, bth
     mean hit points are read once per beam over the ``(2 kernel_size + 3)^2`` union of the
     nine windows; only the distances differ.
     """
-    cb, sb = math.cos(bth), math.sin(bth)
-    lx = ((bx + cb * mount[0] - sb * mount[1]) - x0) * inv_res
-    ly = ((by + sb * mount[0] + cb * mount[1]) - y0) * inv_res
-    lth = bth + mount[2]
-    c, s = math.cos(lth), math.sin(lth)
+    lx, ly, c, s = _laser_in_cells(bx, by, bth, mount, x0, y0, inv_res)
     kw = kr + 1
     w = 2 * kw + 1
     ok = np.empty((w, w), dtype=np.bool_)
@@ -470,75 +517,154 @@ def _log_prior(qx, qy, qt, nx, ny, nt, sd):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True, nogil=True)
+def _climb(pool, table, p, shift, x0, y0, inv_res, l_occ, mount, cx_, cy_, fx_, fy_, kr, inv2s, ll_miss,
+           px, py, pth, nx, ny, nt, motion_sd, lstep, astep, iterations):  # pragma: no cover - jit
+    """Hill climbing on ``log tau`` from ``(px, py, pth)`` (GMapping's ``ScanMatcher::optimize``):
+    ``(x, y, theta, log tau, log-likelihood, hits)`` of the mode."""
+    cur_ll, cur_hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, px, py, pth, mount,
+                                 cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, -math.inf)
+    cur = cur_ll + _log_prior(px, py, pth, nx, ny, nt, motion_sd)
+    ld = lstep
+    ad = astep
+    refinement = 0
+    rounds = 0
+    back = -1  # the move that would undo the last one (its pose scored below ``cur``)
+    while refinement < iterations and rounds < 200:
+        rounds += 1
+        bx, by, bt = px, py, pth
+        best = cur
+        best_ll, best_hits = cur_ll, cur_hits
+        chosen = -1
+        for move in range(6):
+            if move == back:
+                continue
+            cx, cy, ct = px, py, pth
+            if move == 0:
+                cx += ld
+            elif move == 1:
+                cx -= ld
+            elif move == 2:
+                cy += ld
+            elif move == 3:
+                cy -= ld
+            elif move == 4:
+                ct += ad
+            else:
+                ct -= ad
+            prior = _log_prior(cx, cy, ct, nx, ny, nt, motion_sd)
+            # a pose whose likelihood falls below ``best - prior`` cannot win: stop there
+            ll, hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, cx, cy, ct, mount,
+                                 cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, best - prior)
+            sc = ll + prior
+            if hits >= 0 and sc > best:
+                best = sc
+                best_ll, best_hits = ll, hits
+                bx, by, bt = cx, cy, ct
+                chosen = move
+        if best > cur:
+            px, py, pth = bx, by, bt
+            cur = best
+            cur_ll, cur_hits = best_ll, best_hits
+            back = chosen ^ 1  # moves come in opposite pairs (0, 1), (2, 3), (4, 5)
+        else:
+            ld *= 0.5
+            ad *= 0.5
+            refinement += 1
+            back = -1
+    return px, py, pth, cur, cur_ll, cur_hits
+
+
+@numba.njit(cache=True, nogil=True)
+def _known_beams(pool, table, p, shift, x0, y0, inv_res, bx, by, bth, mount, xs, ys):  # pragma: no cover - jit
+    """How many of the beams (end points ``xs, ys`` in cell units, laser frame) end in a cell of
+    particle ``p``'s map that has been observed (free or occupied) at base pose ``(bx, by, bth)``."""
+    lx, ly, c, s = _laser_in_cells(bx, by, bth, mount, x0, y0, inv_res)
+    known = 0
+    for k in range(xs.shape[0]):
+        col = int(math.floor(lx + c * xs[k] - s * ys[k]))
+        row = int(math.floor(ly + s * xs[k] + c * ys[k]))
+        if row >= 0 and col >= 0 and cell_value(pool, table, p, row, col, shift) != 0.0:
+            known += 1
+    return known
+
+
+@numba.njit(cache=True, nogil=True)
+def _wide_search(pool, table, p, shift, x0, y0, inv_res, l_occ, mount, cx_, cy_, fx_, fy_, kw, inv2s_w,
+                 ll_miss_w, px, py, pth, radius, angle, step_xy, step_th):  # pragma: no cover - jit
+    """The best pose of a grid ``(px, py, pth) + (i step_xy, j step_xy, k step_th)`` within
+    ``radius`` and ``angle``, by the endpoint likelihood over the wider window ``kw`` (a
+    blurred field, so that a grid step still scores near the optimum); no motion prior.
+    A pose stops being scored once it cannot beat the best so far."""
+    nxy = int(radius / step_xy + 1e-9)
+    nth = int(angle / step_th + 1e-9)
+    best = -math.inf
+    bx, by, bt = px, py, pth
+    for k in range(-nth, nth + 1):
+        ct = pth + k * step_th
+        for i in range(-nxy, nxy + 1):
+            for j in range(-nxy, nxy + 1):
+                cx = px + i * step_xy
+                cy = py + j * step_xy
+                ll, hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, cx, cy, ct, mount,
+                                     cx_, cy_, fx_, fy_, kw, inv2s_w, ll_miss_w, best)
+                if hits >= 0 and ll > best:
+                    best = ll
+                    bx, by, bt = cx, cy, ct
+    return bx, by, bt
+
+
+@numba.njit(cache=True, nogil=True)
 def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free_delta, kr,
              inv2s_ll, ll_miss, predicted, nominal, motion_sd, lstep, astep, iterations,
-             min_hits, dxy, dth, normals, out_pose, out_loglik, out_matched):  # pragma: no cover - jit
-    """Scan-matched proposal and weight of every particle (steps 2 and 3 of the module doc)."""
+             min_hits, dxy, dth, normals, capture, kw, inv2s_w_ll, ll_miss_w, out_pose, out_loglik,
+             out_matched, out_captured):  # pragma: no cover - jit
+    """Scan-matched proposal and weight of every particle (steps 2 and 3 of the module doc).
+
+    ``capture``: ``(radius, angle, step_xy, step_theta, below, known, log prior)`` of the wide
+    capture (``radius <= 0``: none); ``out_captured`` is 1 where the search ran, 2 where its
+    pose was taken."""
     n = predicted.shape[0]
     lat = np.empty((27, 3))
     lp = np.empty(27)
     inv_res = 1.0 / res
     inv2s = inv2s_ll * res * res
+    inv2s_w = inv2s_w_ll * res * res
     cx_ = xs * inv_res
     cy_ = ys * inv_res
     fx_ = (xs - free_delta * ux) * inv_res
     fy_ = (ys - free_delta * uy) * inv_res
     cell_steps = abs(dxy * inv_res - 1.0) < 1e-9
     shifted = np.empty((3, 9))
+    n_beams = xs.shape[0]
+    wide_sd = np.array([capture[0], capture[0], capture[1]])
     for p in range(n):
         nx, ny, nt = nominal[p, 0], nominal[p, 1], nominal[p, 2]
-        # hill climbing on log tau from the predicted pose (GMapping's ScanMatcher::optimize)
-        px, py, pth = predicted[p, 0], predicted[p, 1], predicted[p, 2]
-        cur_ll, cur_hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, px, py, pth, mount,
-                                     cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, -math.inf)
-        cur = cur_ll + _log_prior(px, py, pth, nx, ny, nt, motion_sd)
-        ld = lstep
-        ad = astep
-        refinement = 0
-        rounds = 0
-        back = -1  # the move that would undo the last one (its pose scored below ``cur``)
-        while refinement < iterations and rounds < 200:
-            rounds += 1
-            bx, by, bt = px, py, pth
-            best = cur
-            best_ll, best_hits = cur_ll, cur_hits
-            chosen = -1
-            for move in range(6):
-                if move == back:
-                    continue
-                cx, cy, ct = px, py, pth
-                if move == 0:
-                    cx += ld
-                elif move == 1:
-                    cx -= ld
-                elif move == 2:
-                    cy += ld
-                elif move == 3:
-                    cy -= ld
-                elif move == 4:
-                    ct += ad
-                else:
-                    ct -= ad
-                prior = _log_prior(cx, cy, ct, nx, ny, nt, motion_sd)
-                # a pose whose likelihood falls below ``best - prior`` cannot win: stop there
-                ll, hits = _evaluate(pool, table, p, shift, x0, y0, inv_res, l_occ, cx, cy, ct, mount,
-                                     cx_, cy_, fx_, fy_, kr, inv2s, ll_miss, best - prior)
-                sc = ll + prior
-                if hits >= 0 and sc > best:
-                    best = sc
-                    best_ll, best_hits = ll, hits
-                    bx, by, bt = cx, cy, ct
-                    chosen = move
-            if best > cur:
-                px, py, pth = bx, by, bt
-                cur = best
-                cur_ll, cur_hits = best_ll, best_hits
-                back = chosen ^ 1  # moves come in opposite pairs (0, 1), (2, 3), (4, 5)
-            else:
-                ld *= 0.5
-                ad *= 0.5
-                refinement += 1
-                back = -1
+        sd = motion_sd
+        px, py, pth, cur, cur_ll, cur_hits = _climb(
+            pool, table, p, shift, x0, y0, inv_res, l_occ, mount, cx_, cy_, fx_, fy_, kr, inv2s, ll_miss,
+            predicted[p, 0], predicted[p, 1], predicted[p, 2], nx, ny, nt, motion_sd, lstep, astep, iterations)
+        extra = 0.0
+        out_captured[p] = 0
+        if (capture[0] > 0.0 and cur_hits < capture[4] * n_beams
+                and _known_beams(pool, table, p, shift, x0, y0, inv_res, px, py, pth, mount, cx_, cy_)
+                >= capture[5] * n_beams):
+            # the scan falls in mapped space but does not fit it: a wider capture
+            out_captured[p] = 1
+            wx, wy, wt = _wide_search(pool, table, p, shift, x0, y0, inv_res, l_occ, mount, cx_, cy_, fx_, fy_,
+                                      kw, inv2s_w, ll_miss_w, px, py, pth, capture[0], capture[1],
+                                      capture[2], capture[3])
+            qx, qy, qt, q, q_ll, q_hits = _climb(
+                pool, table, p, shift, x0, y0, inv_res, l_occ, mount, cx_, cy_, fx_, fy_, kr, inv2s, ll_miss,
+                wx, wy, wt, nx, ny, nt, wide_sd, lstep, astep, iterations)
+            # the motion model as a mixture: with probability ``capture[6]`` a gross error of
+            # the width of the search window (normalized against the regular Gaussian)
+            penalty = capture[6] + math.log(motion_sd[0] * motion_sd[1] * motion_sd[2]
+                                            / (wide_sd[0] * wide_sd[1] * wide_sd[2]))
+            if q_hits > cur_hits and q + penalty > cur:
+                px, py, pth, cur, cur_ll, cur_hits = qx, qy, qt, q, q_ll, q_hits
+                sd = wide_sd
+                extra = penalty
+                out_captured[p] = 2
         if cur_hits < min_hits:
             qx, qy, qt = predicted[p, 0], predicted[p, 1], predicted[p, 2]
             out_pose[p, 0] = qx
@@ -572,7 +698,7 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
                     lat[j, 0] = i * dxy
                     lat[j, 1] = k * dxy
                     lat[j, 2] = m * dth
-                    lp[j] = ll + _log_prior(qx, qy, qt, nx, ny, nt, motion_sd)
+                    lp[j] = ll + _log_prior(qx, qy, qt, nx, ny, nt, sd)
                     if lp[j] > top:
                         top = lp[j]
                     j += 1
@@ -606,7 +732,7 @@ def _propose(pool, table, shift, x0, y0, res, l_occ, mount, xs, ys, ux, uy, free
         out_pose[p, 0] = px + mu[0]
         out_pose[p, 1] = py + mu[1]
         out_pose[p, 2] = (pth + mu[2] + math.pi) % (2.0 * math.pi) - math.pi
-        out_loglik[p] = top + math.log(eta)
+        out_loglik[p] = top + math.log(eta) + extra
         out_matched[p] = True
 
 
@@ -686,6 +812,8 @@ class RbpfSlam:
         self._l_occ = logit(o.model.occupied_above)
         self._scans_without_beams = 0
         self._laser_odometry: LaserOdometry | None = None
+        self._captures_tried = 0
+        self._captures_taken = 0
 
     # ----------------------------------------------------------------- diagnostics
     @property
@@ -706,6 +834,8 @@ class RbpfSlam:
         out = {"filter_steps": len(self._steps), "resamplings": int(sum(s.resampled for s in self._steps)),
                "scans_without_beams": self._scans_without_beams,
                "motion_input": "laser odometry" if self.options.laser_odometry else "wheel odometry"}
+        out["captures_tried"] = self._captures_tried
+        out["captures_taken"] = self._captures_taken
         if self._laser_odometry is not None:
             out["laser_odometry_fallbacks"] = self._laser_odometry.failures
         return out
@@ -832,7 +962,7 @@ class RbpfSlam:
         predicted = _compose_rows(self._poses, noisy_u)
         normals = rng.standard_normal((n, 3))
         out_pose, loglik, matched = self._propose(self._maps.table, predicted, nominal, motion, normals,
-                                                  match_pts, match_dirs)
+                                                  match_pts, match_dirs, capture=True)
         gain = o.likelihood_gain * loglik
         self._poses = out_pose
         self._acc = self._acc + gain
@@ -888,14 +1018,19 @@ class RbpfSlam:
         sd_xy = o.trans_noise_per_trans * dist + o.trans_noise_per_rot * rot
         return np.array([sd_xy, sd_xy, o.rot_noise_per_trans * dist + o.rot_noise_per_rot * rot])
 
-    def _propose(self, tables, predicted, nominal, motion, normals, match_pts, match_dirs):
+    def _propose(self, tables, predicted, nominal, motion, normals, match_pts, match_dirs, *, capture=False):
         """The scan-matched proposal (:func:`_propose`) of each row of ``predicted`` on the maps of
         ``tables`` (one per row): ``(poses, log-likelihoods, matched)``."""
         o = self.options
         n = predicted.shape[0]
         out_pose, loglik, matched = np.empty((n, 3)), np.empty(n), np.zeros(n, dtype=np.bool_)
+        captured = np.zeros(n, dtype=np.int8)
         maps = self._maps
         res = o.resolution
+        capture = np.array([o.capture_radius if capture else 0.0, o.capture_angle, o.capture_step_xy,
+                            o.capture_step_theta, o.capture_below, o.capture_known,
+                            math.log(o.capture_prior)])
+        sigma_w = o.likelihood_sigma * (o.capture_kernel + 1) / (o.kernel_size + 1)
         _propose(
             maps.pool, tables, maps.shift, maps.origin[0], maps.origin[1], res, self._l_occ, self._mount,
             np.ascontiguousarray(match_pts[:, 0]), np.ascontiguousarray(match_pts[:, 1]),
@@ -904,8 +1039,12 @@ class RbpfSlam:
             -0.5 * ((o.kernel_size + 1) * res / o.likelihood_sigma) ** 2,
             predicted, nominal, np.maximum(motion, [0.01, 0.01, 0.005]), o.linear_step, o.angular_step,
             o.match_iterations, max(1, int(math.ceil(o.min_match_fraction * match_pts.shape[0]))),
-            o.proposal_step_xy or res, o.proposal_step_theta, normals, out_pose, loglik, matched,
+            o.proposal_step_xy or res, o.proposal_step_theta, normals, capture, o.capture_kernel,
+            0.5 / sigma_w**2, -0.5 * ((o.capture_kernel + 1) * res / sigma_w) ** 2,
+            out_pose, loglik, matched, captured,
         )
+        self._captures_tried += int(np.count_nonzero(captured))
+        self._captures_taken += int(np.count_nonzero(captured == 2))
         return out_pose, loglik, matched
 
     def _best(self) -> int:
