@@ -276,10 +276,11 @@ def test_an_approach_that_gets_no_closer_steps_aside_and_then_stops_with_its_lin
 
 
 def test_nothing_in_view_where_a_landmark_was_reached_walks_back_and_looks_again(run_landmark_mission):
-    """The shipped room with the landmarks moved (the benchmark's ``moved`` scene), seed 3: from
-    where the robot reached F1, a full turn recognizes nothing (F2 had been seen once, from
-    0.4 m to the side, and its fix rejected). The paper's mission gives up there; the walk it came
-    by was free, so it walks back half of it, looks again, and goes on."""
+    """The shipped room with the landmarks moved (the benchmark's ``moved`` scene) and a tall
+    cabinet between the place where the robot reaches F1 and F2: from there a full turn
+    recognizes nothing, while F2 is in view from the way the robot came. The paper's mission
+    gives up there; the walk it came by was free, so it walks back half of it, looks again, and
+    goes on."""
     import yaml
 
     from seeknav.sim.scenario import scenario_path
@@ -294,6 +295,9 @@ def test_nothing_in_view_where_a_landmark_was_reached_walks_back_and_looks_again
          "width": 0.6, "bottom": 0.25},
     ]
     moved["robot"]["start"] = {"x": 1.0, "y": 1.4, "theta_deg": 180}
+    # hides F2 from about (1.9, 2.8), where F1 is reached, not from the start (the line to F2 runs
+    # 0.45 m below it) nor from halfway back
+    moved["world"]["boxes"].append({"center": [3.4, 2.05], "size": [0.6, 0.6], "height": 1.5})
     scenario = parse_scenario(yaml.safe_dump(moved))
     gave_up, speaker, _, _ = run_landmark_mission(
         scenario, 3, max_time=200.0, config=LandmarkMissionConfig(walk_drift_deg_per_m=3.0, max_relocations=0))

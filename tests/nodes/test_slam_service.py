@@ -22,7 +22,7 @@ START = Pose2(0.9, 2.0, math.pi / 2)
 def request(seq: int, op: int, **fields):
     T = typestore().types
     values = dict(header=header_msg(seq * 100_000_000, "map"), sequence=seq, op=op, increment=P.pose2d_msg(Pose2()),
-                  steps=1.0, observations=[], landmark_id=-1, drift_per_m=DRIFT, initial_pose=P.pose2d_msg(START),
+                  steps=1.0, observations=[], landmark_id=-1, drift_per_m=DRIFT, localization="odometry", initial_pose=P.pose2d_msg(START),
                   state=P.ekf_state_msg(EkfSlam(WalkMotionModel()).snapshot(), stamp=0.0, sequence=0))
     values.update(fields)
     return T["seeknav_msgs/msg/EkfRequest"](**values)

@@ -47,7 +47,7 @@ def good_messages() -> dict[str, tuple[str, object]]:
     snap = EkfSlam(WalkMotionModel()).snapshot()
     ekf = T["seeknav_msgs/msg/EkfRequest"](
         header=header_msg(100_000_000, "map"), sequence=2, op=P.OP_UPDATE, increment=P.pose2d_msg(Pose2(0.05, 0, 0.01)),
-        steps=1.0, observations=[P.range_bearing_msg(obs)], landmark_id=-1, drift_per_m=0.05,
+        steps=1.0, observations=[P.range_bearing_msg(obs)], landmark_id=-1, drift_per_m=0.05, localization="odometry",
         initial_pose=P.pose2d_msg(Pose2(1, 2, 0.5)), state=P.ekf_state_msg(snap, stamp=0.0, sequence=0))
     return {
         P.CMD_VEL: ("geometry_msgs/msg/Twist", T["geometry_msgs/msg/Twist"](linear=V3(x=0.2, y=0.0, z=0.0),
@@ -197,7 +197,7 @@ def _reset():
     T = typestore().types
     return T["seeknav_msgs/msg/EkfRequest"](
         header=header_msg(0, "map"), sequence=1, op=P.OP_RESET, increment=P.pose2d_msg(Pose2()), steps=0.0,
-        observations=[], landmark_id=-1, drift_per_m=0.05, initial_pose=P.pose2d_msg(Pose2()),
+        observations=[], landmark_id=-1, drift_per_m=0.05, localization="odometry", initial_pose=P.pose2d_msg(Pose2()),
         state=P.ekf_state_msg(EkfSlam(WalkMotionModel()).snapshot(), stamp=0.0, sequence=0))
 
 

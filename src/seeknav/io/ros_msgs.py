@@ -289,7 +289,8 @@ SEEKNAV_MSGS = {
         "std_msgs/Header header\nuint64 sequence\n"
         "uint8 op\n"  # 0 state, 1 reset, 2 predict, 3 update, 4 retire, 5 restore
         "geometry_msgs/Pose2D increment\nfloat64 steps\nseeknav_msgs/RangeBearing[] observations\n"
-        "int32 landmark_id\nfloat64 drift_per_m\ngeometry_msgs/Pose2D initial_pose\nseeknav_msgs/EkfState state\n"
+        "int32 landmark_id\nfloat64 drift_per_m\nstring localization\ngeometry_msgs/Pose2D initial_pose\n"
+        "seeknav_msgs/EkfState state\n"
     ),
     "seeknav_msgs/msg/Recognition": (
         "string name\nbool found\nint32 score\nint32 inliers\nfloat64[] outline\n"

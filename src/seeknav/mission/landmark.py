@@ -594,7 +594,7 @@ class LandmarkMission(TracedMission):
         for t, pose, _ in reversed(self.poses):
             if abs(float(wrap_angle(pose.theta - theta))) > limit:
                 return False
-            if t < stamp - margin:
+            if t < stamp - margin - 1e-6:  # a stamp that crossed the wire as nanoseconds ends alike
                 break
         return True
 

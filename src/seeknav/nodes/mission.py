@@ -65,7 +65,8 @@ def run_mission_node(node: Node, scenario: Any, *, out: Path, config: Any = None
         robot.idle_step(dt)
         time.sleep(dt)
 
-    slam = RemoteSlam(node, drift_per_m=config.ekf_drift_per_m, initial_pose=scenario.robot.start,
+    slam = RemoteSlam(node, drift_per_m=config.ekf_drift_per_m, localization=config.localization,
+                      initial_pose=scenario.robot.start,
                       clock=robot.now, on_wait=wait, on_pause=on_pause, on_resume=on_resume)
     look = RemoteLook(node)
     trained = [p for p in scenario.world.posters if p.role in ("forward", "back")]

@@ -41,11 +41,12 @@ class SlamService:
         self._last_reply: Any = None
         self.requests = 0
 
-    def _new_filter(self, drift_per_m: float, initial_pose: Pose2) -> EkfSlam:
-        """The mission's filter from the localization stack (the request gives the drift its
-        motion model adds: none when the mission's increments come from the laser)."""
+    def _new_filter(self, localization: str, drift_per_m: float, initial_pose: Pose2) -> EkfSlam:
+        """The mission's filter from the localization stack: the request names where the
+        mission's increments come from and the drift its motion model adds (none when they come
+        from the laser), so the node runs the filter the mission would run in process."""
         self.drift_per_m = drift_per_m
-        return landmark_ekf(localization="odometry", drift_per_m=drift_per_m, initial_pose=initial_pose)
+        return landmark_ekf(localization=localization, drift_per_m=drift_per_m, initial_pose=initial_pose)
 
     def handle(self, req: Any) -> Any:
         """Apply one ``EkfRequest`` and return the ``EkfState`` reply."""
@@ -60,13 +61,15 @@ class SlamService:
         result = None
         error = ""
         if op in (P.OP_RESET, P.OP_RESTORE):
-            self.ekf = self._new_filter(float(req.drift_per_m), P.pose_from_pose2d(req.initial_pose))
+            self.ekf = self._new_filter(str(req.localization), float(req.drift_per_m),
+                                        P.pose_from_pose2d(req.initial_pose))
             if op == P.OP_RESTORE:
                 self.ekf.restore(P.snapshot_from_msg(req.state))
         elif self.ekf is None:
             return self._reply(stamp, self.applied, error="not reset")
         elif op == P.OP_PREDICT:
-            self.ekf.predict(P.pose_from_pose2d(req.increment), steps=float(req.steps))
+            steps = float(req.steps)  # 0: the increment is not counted in steps (a SLAM increment)
+            self.ekf.predict(P.pose_from_pose2d(req.increment), steps=steps if steps > 0 else None)
         elif op == P.OP_UPDATE:
             result = self.ekf.update([P.range_bearing_from_msg(z) for z in req.observations])
         elif op == P.OP_RETIRE:
@@ -117,6 +120,9 @@ class RemoteSlam:
         The client's node.
     drift_per_m
         The walk's calibrated heading drift (radians per metre) for the node's motion model.
+    localization
+        Where the mission's increments come from (:data:`seeknav.localization.LOCALIZATIONS`;
+        the motion model follows it, :func:`seeknav.localization.ekf.walk_motion_model`).
     initial_pose
         ``map_T_base`` at the start.
     clock
@@ -131,18 +137,20 @@ class RemoteSlam:
     """
 
     def __init__(self, node: Node, *, drift_per_m: float, initial_pose: Pose2, clock: Callable[[], float],
+                 localization: str = "odometry",
                  on_wait: Callable[[], None] = lambda: time.sleep(0.1),
                  on_pause: Callable[[str], None] = lambda reason: None, on_resume: Callable[[], None] = lambda: None,
                  timeout: float = 1.0, give_up_after: float = 120.0) -> None:
         self._T = typestore().types
         self._client = node.client(P.SLAM_SERVICE, P.SLAM_SRV)
         self._drift = float(drift_per_m)
+        self._localization = localization
         self._initial = initial_pose
         self._clock = clock
         self._on_wait, self._on_pause, self._on_resume = on_wait, on_pause, on_resume
         self.timeout, self.give_up_after = timeout, give_up_after
         self._seq = 0
-        self._mirror = landmark_ekf(localization="odometry", drift_per_m=self._drift, initial_pose=initial_pose)
+        self._mirror = landmark_ekf(localization=localization, drift_per_m=self._drift, initial_pose=initial_pose)
         self.calls = 0
         self.pauses: list[tuple[float, float]] = []
         self._guard = WireGuard()
@@ -155,6 +163,7 @@ class RemoteSlam:
         values = dict(
             header=header_msg(stamp_to_ns(max(self._clock(), 0.0), what="slam request"), "map"), sequence=seq, op=op,
             increment=zero, steps=1.0, observations=[], landmark_id=-1, drift_per_m=self._drift,
+            localization=self._localization,
             initial_pose=P.pose2d_msg(self._initial),
             state=P.ekf_state_msg(self._mirror.snapshot(), stamp=0.0, sequence=self._seq))
         values.update(fields)
@@ -193,7 +202,7 @@ class RemoteSlam:
 
     # -------------------------------------------------------------------- EkfSlam's interface
     def predict(self, increment: Pose2, *, steps: float | None = None) -> None:
-        self._request(P.OP_PREDICT, increment=P.pose2d_msg(increment), steps=float(1.0 if steps is None else steps))
+        self._request(P.OP_PREDICT, increment=P.pose2d_msg(increment), steps=0.0 if steps is None else float(steps))
 
     def update(self, observations: Sequence[RangeBearing]) -> UpdateResult:
         obs = list(observations)
@@ -204,6 +213,11 @@ class RemoteSlam:
         est = self._mirror.landmark(landmark_id)
         self._request(P.OP_RETIRE, landmark_id=int(landmark_id))
         return est
+
+    @property
+    def motion(self) -> Any:
+        """The motion model, the node's as the mirror's (the mission chooses how to predict by it)."""
+        return self._mirror.motion
 
     @property
     def pose(self) -> Pose2:

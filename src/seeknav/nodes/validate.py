@@ -325,6 +325,11 @@ def check_ekf_request(msg: Any) -> None:
     for i, z in enumerate(msg.observations):
         _range_bearing(z, f"observations[{i}]")
     _num(msg.drift_per_m, "drift_per_m", -math.pi / 2, math.pi / 2)
+    from seeknav.localization import LOCALIZATIONS
+
+    if msg.localization not in LOCALIZATIONS:
+        raise BadInput(f"unknown localization {msg.localization!r} (known: {', '.join(LOCALIZATIONS)})",
+                       field="localization")
     _pose2d(msg.initial_pose, "initial_pose")
     if op == 5:  # restore
         check_ekf_state(msg.state)
