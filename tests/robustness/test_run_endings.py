@@ -83,3 +83,17 @@ def _restamp(line: str, stamp: float) -> str:
     parts = line.split()
     parts[-1] = parts[-3] = f"{stamp:.3f}"
     return " ".join(parts)
+
+
+def test_a_signal_inside_compiled_code_is_still_the_signal():
+    from seeknav.cli.runs import Terminated, signal_cause
+
+    try:
+        try:
+            raise Terminated
+        except Terminated as inner:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from inner
+    except SystemError as wrapped:
+        assert isinstance(signal_cause(wrapped), Terminated)
+    assert signal_cause(SystemError("a real error")) is None
+    assert isinstance(signal_cause(KeyboardInterrupt()), KeyboardInterrupt)

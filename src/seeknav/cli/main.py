@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    from seeknav.cli.runs import Terminated, terminate_on_sigterm
+    from seeknav.cli.runs import Terminated, signal_cause, terminate_on_sigterm
     from seeknav.io.outdir import release_all
 
     previous = terminate_on_sigterm()
@@ -88,6 +88,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _ended(args.command, "terminated", 128 + signal.SIGTERM, status="interrupted", signal_name="SIGTERM")
     except KeyboardInterrupt:
         return _ended(args.command, "interrupted", 130, status="interrupted", signal_name="SIGINT")
+    except SystemError as exc:  # a signal inside compiled code (numba) arrives wrapped
+        cause = signal_cause(exc)
+        if isinstance(cause, Terminated):
+            return _ended(args.command, "terminated", 128 + signal.SIGTERM, status="interrupted", signal_name="SIGTERM")
+        if cause is not None:
+            return _ended(args.command, "interrupted", 130, status="interrupted", signal_name="SIGINT")
+        raise
     except BrokenPipeError:  # the reader went away (| head): stop quietly, as a Unix tool does
         _silence_stdout()
         return 128 + signal.SIGPIPE

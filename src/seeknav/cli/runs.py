@@ -38,7 +38,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "Terminated", "exit_status", "stop_requested",
+__all__ = ["EXIT_INTERRUPTED", "InterruptibleRun", "Terminated", "exit_status", "signal_cause", "stop_requested",
            "terminate_on_sigterm"]
 
 EXIT_INTERRUPTED = 130
@@ -62,6 +62,18 @@ def terminate_on_sigterm() -> Any:
     if threading.current_thread() is not threading.main_thread():
         return None
     return signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def signal_cause(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C or :class:`Terminated` behind ``exc``: a signal that arrives while compiled code
+    (numba, a C extension) runs surfaces as a ``SystemError`` whose cause is the interrupt."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__  # type: ignore[assignment]
+    return None
 
 
 def stop_requested() -> bool:
@@ -145,6 +157,7 @@ class InterruptibleRun:
         report: dict[str, Any] = {"command": self.command}
         if self._finished is not None:
             report.update((k, v) for k, v in self._finished.items() if k != "outputs")
+        exc = signal_cause(exc) or exc
         if isinstance(exc, KeyboardInterrupt):
             name = "SIGTERM" if isinstance(exc, Terminated) else "SIGINT"
             report.update(status="interrupted",
