@@ -99,3 +99,29 @@ def test_the_memory_takes_a_pressed_bumper_for_one_contact_and_a_new_touch_for_a
     backing = ContactMemory(reach=0.25, keep_clear=0.22)
     backing.add(0.0, Pose2(0.0, 0.0, 0.0), forward=False)
     assert backing.points[0] == pytest.approx([-0.25, 0.0])
+
+
+def test_the_memory_assumes_a_longer_obstacle_provisionally():
+    from seeknav.geometry import Pose2
+    from seeknav.planning.contacts import ContactMemory
+
+    memory = ContactMemory(reach=0.25, keep_clear=0.22, assumed_length=1.0, fan_deg=0.0)
+    memory.add(1.0, Pose2(1.0, 3.0, 0.0))  # driving along +x into something at (1.25, 3)
+    # what the contact proves: 0.6 m either way across the way; what is assumed: 1.0 m
+    assert np.abs(memory.marks[:, 0] - 1.25).max() < 1e-9 and np.ptp(memory.marks[:, 1]) == pytest.approx(1.2)
+    across = memory.provisional
+    assert np.abs(across[:, 0] - 1.25).max() < 1e-9
+    assert across[:, 1].min() == pytest.approx(2.0) and across[:, 1].max() == pytest.approx(4.0)
+    memory.add(9.0, Pose2(1.0, 3.6, 0.0))  # the same pane 0.6 m on: its line, 1.0 m beyond both
+    assert np.abs(memory.provisional[:, 0] - 1.25).max() < 1e-9
+    assert np.ptp(memory.provisional[:, 1]) == pytest.approx(0.6 + 2.0)
+    # with the fan: every piece it proves, assumed longer
+    fan = ContactMemory(reach=0.25, keep_clear=0.22, assumed_length=1.0, fan_deg=60.0)
+    fan.add(1.0, Pose2(1.0, 3.0, 0.5))
+    nearest = np.linalg.norm(fan.marks[:, None, :] - fan.provisional[None, :, :], axis=2).min(axis=1)
+    assert nearest.max() < 0.05
+    point = fan.points[0]
+    assert np.linalg.norm(fan.provisional - point, axis=1).max() > np.linalg.norm(fan.marks - point, axis=1).max() + 0.35
+    assert ContactMemory(reach=0.25, keep_clear=0.22).provisional.shape == (0, 2)  # none unless asked
+    with pytest.raises(ValueError, match="assumed_length"):
+        ContactMemory(reach=0.25, keep_clear=0.22, assumed_length=0.0)

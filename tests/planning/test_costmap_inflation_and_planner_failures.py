@@ -145,3 +145,22 @@ def test_start_in_the_inscribed_zone_can_leave() -> None:
     cm = Costmap(room(), params=CostmapParams(robot_radius=0.25, inflation_radius=0.5))
     path = make_planner("astar").plan(cm, (0.12, 1.5), (2.0, 1.5))
     assert path.points[-1][0] == pytest.approx(2.0)
+
+
+def test_provisional_marks_are_obstacles_until_dropped() -> None:
+    from seeknav.planning import LETHAL
+
+    grid = OccupancyGrid.from_occupancy(np.zeros((40, 40)), resolution=0.05)
+    cm = Costmap(grid, params=CostmapParams(robot_radius=0.2, inflation_radius=0.4))
+    cm.mark_points([[0.5, 0.5]])
+    cm.set_provisional_marks([[1.5, 1.5], [1.0, 1.5]])
+    assert cm.cost_at([[0.5, 0.5], [1.5, 1.5], [1.0, 1.5]]).tolist() == [LETHAL] * 3
+    cm.set_provisional_marks([[1.5, 1.5]])  # replaces, never adds
+    assert int(cm.cost_at([[1.0, 1.5]])[0]) < LETHAL and len(cm.provisional_marks) == 1
+    assert cm.drop_provisional_marks() and not cm.drop_provisional_marks()
+    assert int(cm.cost_at([[1.5, 1.5]])[0]) == 0 and int(cm.cost_at([[0.5, 0.5]])[0]) == LETHAL  # sure marks stay
+    cm.set_provisional_marks([[1.5, 1.5]])
+    cm.clear_marks()
+    assert len(cm.marks) == 0 and len(cm.provisional_marks) == 0
+    with pytest.raises(ValueError, match="finite"):
+        cm.set_provisional_marks([[np.nan, 0.0]])

@@ -248,3 +248,55 @@ def test_a_bumper_contact_marks_what_the_laser_does_not_see_and_starts_a_recover
     assert tick.state == "recovering" and [e.kind for e in nav.events][-2:] == ["contact", "recovery"]
     assert nav.stuck_events and nav.stuck_events[-1].map_T_base_then.distance_to(pose) < 0.01
     assert not bumped(object())  # a robot without a bumper never reports a contact
+
+
+def _room_with_two_doors() -> Costmap:
+    """6 x 3 m, a wall across at x = 3 with a door at each end (y < 0.9 and y > 2.1)."""
+    grid = known_room(6.0, 3.0)
+    occ = grid.to_occupancy()
+    occ[round(0.9 / RES):round(2.1 / RES), round(3.0 / RES)] = 100
+    return Costmap(OccupancyGrid.from_occupancy(occ, resolution=RES),
+                   params=CostmapParams(robot_radius=0.2, inflation_radius=0.4))
+
+
+def test_provisional_marks_are_avoided_while_there_is_a_way_and_dropped_when_there_is_none() -> None:
+    upper_door = np.column_stack([np.full(20, 3.0), np.linspace(2.1, 3.0, 20)])
+    lower_door = np.column_stack([np.full(20, 3.0), np.linspace(0.0, 0.9, 20)])
+    start, goal = Pose2(1.0, 1.5, 0.0), np.array([5.0, 1.5])
+    # one door assumed closed: the way goes by the other, the marks stay
+    nav = Navigator(_room_with_two_doors(), params=NavigatorParams(replan_period=None))
+    nav.costmap.set_provisional_marks(upper_door)
+    nav.set_goal(goal, now=0.0)
+    assert nav.tick(now=0.0, map_T_base=start).status == "running"
+    crossing = nav.path.points[np.argmin(np.abs(nav.path.points[:, 0] - 3.0))]
+    assert crossing[1] < 0.9 and len(nav.costmap.provisional_marks) == len(upper_door)
+    assert "relaxed" not in [e.kind for e in nav.events]
+    # both assumed closed: no way on the assumption, so the navigator plans on what is sure
+    nav = Navigator(_room_with_two_doors(), params=NavigatorParams(replan_period=None))
+    nav.costmap.set_provisional_marks(np.vstack((upper_door, lower_door)))
+    nav.set_goal(goal, now=0.0)
+    assert nav.tick(now=0.0, map_T_base=start).status == "running" and nav.path is not None
+    assert [e.kind for e in nav.events][:2] == ["relaxed", "plan"] and len(nav.costmap.provisional_marks) == 0
+    # sure marks are never dropped: both doors marked for sure leave no way at all
+    nav = Navigator(_room_with_two_doors(), params=NavigatorParams(replan_period=None, max_recoveries=0))
+    nav.costmap.mark_points(np.vstack((upper_door, lower_door)))
+    nav.set_goal(goal, now=0.0)
+    tick = nav.tick(now=0.0, map_T_base=start)
+    assert tick.status == "failed" and tick.reason == "no_path"
+
+
+def test_exploration_drops_provisional_marks_that_hide_the_last_frontier() -> None:
+    occ = -np.ones((30, 60))  # 3 x 1.5 m
+    occ[:, :31] = 100
+    occ[1:29, 1:30] = 0  # known free x < 1.5 m, a wall at x = 1.5 with a door at 0.5 < y < 1.0
+    occ[10:20, 30] = 0
+    occ[10:20, 31] = 0  # the door, and the known free cells beyond it: a frontier at x = 1.6
+    grid = OccupancyGrid.from_occupancy(occ, resolution=0.05)
+    explorer = FrontierExplorer(resolution=0.05, costmap=CostmapParams(robot_radius=0.15, inflation_radius=0.3))
+    explorer.map = grid
+    explorer.costmap.set_static(grid)
+    across = np.column_stack([np.full(31, 0.8), np.linspace(0.0, 1.5, 31)])  # a pane assumed across the room
+    explorer.costmap.set_provisional_marks(across)
+    target = explorer._select(Pose2(0.4, 0.75, 0.0))
+    assert target is not None and target[0] > 1.4  # through the door, once the marks were dropped
+    assert len(explorer.costmap.provisional_marks) == 0 and explorer.unreachable == []

@@ -159,6 +159,10 @@ class FindObjectConfig:
         Views used for the DLT (spread over the sightings).
     robot_radius, clearance, inflation
         The robot's radius and the costmap's extra lethal margin and inflation, metres.
+    contact_assumed_length
+        How far (metres, either way) an obstacle found by the bumper is assumed to go on while
+        that leaves a way (:class:`~seeknav.planning.contacts.ContactMemory`'s provisional
+        marks); None: only what the contacts prove.
     map_resolution
         Cell size of the map built while exploring, metres.
     exploration
@@ -196,6 +200,7 @@ class FindObjectConfig:
     robot_radius: float = 0.22
     clearance: float = 0.06
     inflation: float = 0.5
+    contact_assumed_length: float | None = 1.0
     map_resolution: float = 0.05
     exploration: ExplorationParams = field(default_factory=ExplorationParams)
 
@@ -524,7 +529,8 @@ class FindObjectMission(TracedMission):
         self._closer: list[NDArray[np.float64]] = []  # places driven closer to
         self._closer_start = 0.0
         # where the bumper touched something, and the marks that gives
-        self.contacts = ContactMemory(reach=cfg.robot_radius + 0.5 * cfg.map_resolution, keep_clear=cfg.robot_radius)
+        self.contacts = ContactMemory(reach=cfg.robot_radius + 0.5 * cfg.map_resolution, keep_clear=cfg.robot_radius,
+                                      assumed_length=cfg.contact_assumed_length)
         self.localizer = make_localizer(localization, initial_pose @ robot.odometry().odom_T_base.inverse(),
                                         base_T_laser=robot.base_T_laser, slam_method=slam_method,
                                         seed=int(rng.integers(2**31)))
@@ -670,6 +676,7 @@ class FindObjectMission(TracedMission):
             return  # the same contact, still pressed (the body brakes against it)
         for nav in {id(n): n for n in (self.explorer.navigator, self.navigator) if n is not None}.values():
             nav.costmap.mark_points(self.contacts.marks)
+            nav.costmap.set_provisional_marks(self.contacts.provisional)
         point = self.contacts.points[-1]
         self._log("bump", f"the body touched something at ({point[0]:.2f}, {point[1]:.2f}): marked as an obstacle "
                           f"({len(self.contacts)} contact(s) so far), replanning")
@@ -681,6 +688,7 @@ class FindObjectMission(TracedMission):
                         params=NavigatorParams(goal_tolerance=goal_tolerance))
         if len(self.contacts):
             nav.costmap.mark_points(self.contacts.marks)
+            nav.costmap.set_provisional_marks(self.contacts.provisional)
         watch_slip(nav, self.localizer)
         return nav
 
@@ -763,12 +771,11 @@ class FindObjectMission(TracedMission):
         if d <= cfg.closer_distance + 0.3 or tries >= cfg.max_closer or self._is_rejected(xy, self.robot.now()):
             return False
         nav = self._new_navigator(0.15)
-        for r in (cfg.closer_distance, cfg.closer_distance + 0.3, cfg.closer_distance - 0.3):
-            goal = xy + away / d * r
-            if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED:
-                break
-        else:
+        goals = [xy + away / d * r for r in (cfg.closer_distance, cfg.closer_distance + 0.3, cfg.closer_distance - 0.3)]
+        i = self._first_free(nav, goals)
+        if i is None:
             return False
+        goal = goals[i]
         self._closer.append(np.array(xy, dtype=float))
         nav.set_goal(goal, now=self.robot.now())
         self.navigator = nav
@@ -871,15 +878,31 @@ class FindObjectMission(TracedMission):
         """Set the navigator to the first remaining stand-off candidate it can enter."""
         nav = self.navigator
         assert nav is not None
-        while self._candidates:
-            goal = self._candidates.pop(0)
-            if int(nav.costmap.cost_at(goal.translation)[0]) < INSCRIBED:
-                self.goal = goal
-                nav.set_goal(goal.translation, now=self.robot.now())
-                self._log("goal", f"stand-off ({goal.x:.2f}, {goal.y:.2f})")
-                self._enter("approaching")
-                return
-        self._finish("failed", "unreachable", "no stand-off pose can be reached")
+        i = self._first_free(nav, [goal.translation for goal in self._candidates])
+        if i is None:
+            self._candidates = []
+            self._finish("failed", "unreachable", "no stand-off pose can be reached")
+            return
+        goal, self._candidates = self._candidates[i], self._candidates[i + 1:]
+        self.goal = goal
+        nav.set_goal(goal.translation, now=self.robot.now())
+        self._log("goal", f"stand-off ({goal.x:.2f}, {goal.y:.2f})")
+        self._enter("approaching")
+
+    def _first_free(self, nav: Navigator, goals: Sequence[NDArray[np.float64]]) -> int | None:
+        """The index of the first of ``goals`` (map points) the robot can stand on in ``nav``'s
+        costmap; where only provisional contact marks cover them all, those are dropped (said in
+        the trace) and the goals tried again. None when none can be stood on."""
+        for relaxed in (False, True):
+            if relaxed:
+                if not goals or not nav.costmap.drop_provisional_marks():
+                    return None
+                self._log("relaxed", "the provisional contact marks cover every goal: keeping only what the "
+                                     "contacts prove")
+            for i, goal in enumerate(goals):
+                if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED:
+                    return i
+        return None
 
     def _tick_approaching(self, scan, frame) -> None:
         cfg = self.config

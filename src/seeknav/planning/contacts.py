@@ -9,6 +9,15 @@ contacts that lie close together are taken as one straight obstacle (a pane is f
 line fitted through their touched points is marked from end to end and beyond each end by
 ``extend``. The points it returns go into a costmap's mark layer
 (:meth:`~seeknav.planning.costmap.Costmap.mark_points`), which the laser never clears.
+
+How far a pane goes on beyond what the contacts prove, one contact cannot tell: a pane touched
+near one end and marked 0.6 m either way is touched again at its other end when the detour
+goes round the short mark (the lab's 1.4 m pane, touched at its lower end, was touched again
+at its upper end in 1 of 5 runs, and in 4 of 5 when only the piece across the way was made
+longer: the pane was hit at 45 degrees). :class:`ContactMemory` with ``assumed_length`` also
+gives **provisional** marks, the same pieces and fan ``assumed_length`` either way
+(:meth:`~seeknav.planning.costmap.Costmap.set_provisional_marks`): the planner keeps clear
+of them while that leaves a way, and drops them when they close the only one.
 """
 
 from __future__ import annotations
@@ -155,6 +164,10 @@ class ContactMemory:
         radius: nothing stands there).
     same_seconds, same_metres
         When a report is the same contact as the last.
+    assumed_length
+        Where given, :attr:`provisional` holds the marks as if the obstacle went on this far
+        (metres) either way of a lone contact (each piece of its fan) and beyond the ends of a
+        line of contacts.
     **mark_options
         Options of :func:`contact_marks`.
 
@@ -168,14 +181,19 @@ class ContactMemory:
     """
 
     def __init__(self, *, reach: float, keep_clear: float, same_seconds: float = 1.0, same_metres: float = 0.15,
-                 **mark_options: float) -> None:
+                 assumed_length: float | None = None, **mark_options: float) -> None:
+        if assumed_length is not None and not assumed_length > 0:
+            raise ValueError(f"assumed_length must be > 0, got {assumed_length}")
         self.reach, self.keep_clear = float(reach), float(keep_clear)
+        self.assumed_length = assumed_length
         self.same_seconds, self.same_metres = float(same_seconds), float(same_metres)
         self.mark_options = mark_options
         self.points: list[NDArray[np.float64]] = []
         self.headings: list[float] = []
         self.marks: NDArray[np.float64] = np.zeros((0, 2))
         """``(M, 2)`` the points to treat as obstacle, metres, map frame."""
+        self.provisional: NDArray[np.float64] = np.zeros((0, 2))
+        """``(K, 2)`` the provisional marks (``assumed_length``; empty without it)."""
         self._last = (-math.inf, np.zeros(2))
 
     def __len__(self) -> int:
@@ -196,4 +214,8 @@ class ContactMemory:
         self.headings.append(map_T_base.theta if forward else map_T_base.theta + math.pi)
         options = {"reach": self.reach, **self.mark_options}
         self.marks = contact_marks(self.points, self.headings, keep_clear=(here, self.keep_clear), **options)
+        if self.assumed_length is not None:
+            options.update(half_length=self.assumed_length, extend=self.assumed_length)
+            self.provisional = contact_marks(self.points, self.headings, keep_clear=(here, self.keep_clear),
+                                             **options)
         return True

@@ -11,7 +11,11 @@ A :class:`Costmap` has two layers, as Nav2's layered costmap does:
   map was made) and forgets what went away.
 
 A third, **mark layer** holds points the caller marks (:meth:`Costmap.mark_points`), e.g.
-where the robot ran into something the laser cannot see; the laser never clears it.
+where the robot ran into something the laser cannot see; the laser never clears it. Marks may
+be **provisional** (:meth:`Costmap.set_provisional_marks`): where such an obstacle probably goes
+on (a pane touched once may be longer than what the touch proves). They are lethal like the
+others until :meth:`Costmap.drop_provisional_marks` drops them, which a planner does when they
+leave no way to the goal (:meth:`seeknav.planning.navigator.Navigator`).
 
 A cell is **lethal** when any layer says occupied. Costs are Nav2's ``uint8`` scale: with
 ``d`` the distance (m) from a cell centre to the nearest lethal cell centre and ``r`` the
@@ -183,6 +187,7 @@ class Costmap:
             resolution=static.resolution, origin=static.origin, shape=static.shape, model=OBSTACLE_LAYER_MODEL
         )
         self._marks = np.zeros((0, 2))
+        self._provisional = np.zeros((0, 2))
         self._cost: NDArray[np.uint8] | None = None
         self._distance: NDArray[np.float64] | None = None
 
@@ -226,24 +231,48 @@ class Costmap:
         """Mark the cells under ``(N, 2)`` map points as obstacles in the **mark layer**, which
         the laser never clears: for obstacles the robot ran into but the laser cannot see (a
         glass pane). :meth:`clear_marks` forgets them."""
+        p = self._checked_marks(points)
+        if p.size:
+            self._marks = np.vstack((self._marks, p))
+            self._invalidate()
+
+    def set_provisional_marks(self, points: ArrayLike) -> None:
+        """Replace the provisional marks by ``(N, 2)`` map points: lethal like :meth:`mark_points`'
+        until :meth:`drop_provisional_marks` (where an unseen obstacle probably goes on)."""
+        self._provisional = self._checked_marks(points)
+        self._invalidate()
+
+    def drop_provisional_marks(self) -> bool:
+        """Forget the provisional marks; True when there were any (the costs then changed)."""
+        had = len(self._provisional) > 0
+        self._provisional = np.zeros((0, 2))
+        if had:
+            self._invalidate()
+        return had
+
+    def _checked_marks(self, points: ArrayLike) -> NDArray[np.float64]:
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        if p.size == 0:
-            return
         if not np.isfinite(p).all():
             raise ValueError("mark_points needs finite points")
-        self._marks = np.vstack((self._marks, p))
-        self._obstacles.grow_to_include(p, margin=0.5)
-        _align(self._static, self._obstacles)
-        self._invalidate()
+        if p.size:
+            self._obstacles.grow_to_include(p, margin=0.5)
+            _align(self._static, self._obstacles)
+        return p
 
     @property
     def marks(self) -> NDArray[np.float64]:
-        """``(N, 2)`` the points of the mark layer, metres, map frame."""
+        """``(N, 2)`` the points of the mark layer, metres, map frame (provisional ones aside)."""
         return self._marks.copy()
 
+    @property
+    def provisional_marks(self) -> NDArray[np.float64]:
+        """``(N, 2)`` the provisional marks, metres, map frame."""
+        return self._provisional.copy()
+
     def clear_marks(self) -> None:
-        """Forget the mark layer."""
+        """Forget the mark layer, provisional marks included."""
         self._marks = np.zeros((0, 2))
+        self._provisional = np.zeros((0, 2))
         self._invalidate()
 
     def clear_obstacle_layer(self) -> None:
@@ -287,19 +316,20 @@ class Costmap:
     def lethal_mask(self) -> NDArray[np.bool_]:
         """``(rows, cols)``: True where either layer says occupied, or a mark lies."""
         lethal = self._static.occupied_mask() | self._obstacles.occupied_mask()
-        if len(self._marks):
-            cells = self.world_to_cell(self._marks)
-            cells = cells[self.contains(cells)]
-            lethal[cells[:, 0], cells[:, 1]] = True
+        cells = self._mark_cells()
+        lethal[cells[:, 0], cells[:, 1]] = True
         return lethal
+
+    def _mark_cells(self) -> NDArray[np.int64]:
+        """``(M, 2)`` the cells under the marks, provisional ones included, inside the grid."""
+        cells = self.world_to_cell(np.vstack((self._marks, self._provisional)))
+        return cells[self.contains(cells)]
 
     def known_mask(self) -> NDArray[np.bool_]:
         """``(rows, cols)``: True where either layer has seen the cell."""
         known = self._static.known_mask() | self._obstacles.known_mask()
-        if len(self._marks):
-            cells = self.world_to_cell(self._marks)
-            cells = cells[self.contains(cells)]
-            known[cells[:, 0], cells[:, 1]] = True
+        cells = self._mark_cells()
+        known[cells[:, 0], cells[:, 1]] = True
         return known
 
     @property

@@ -15,7 +15,8 @@ until none is left, as a non-blocking state machine (``tick`` once per control s
    of the centroid cheapest to reach). The frontier with the lowest
    ``path_cost - gain_weight * frontier_length`` wins: a long frontier (much unknown space
    behind it) is worth a longer drive. Frontiers with no reachable target are marked
-   *unreachable* and never retried;
+   *unreachable* and never retried (unless the costmap's provisional marks were in the way:
+   with none left to try, those are dropped and the frontiers judged again);
 3. **travel** there with a :class:`~seeknav.planning.navigator.Navigator`. If the frontier
    disappears on the way (seen from afar), select again; if navigation fails, mark the target
    unreachable; a target the robot reached (and swept from) is marked *visited*, so a
@@ -35,7 +36,7 @@ B. Yamauchi, "A frontier-based approach for autonomous exploration", IEEE CIRA 1
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -331,6 +332,17 @@ class FrontierExplorer:
         return False
 
     def _select(self, map_T_base: Pose2) -> NDArray[np.float64] | None:
+        """The next target; where none is left with the costmap's provisional marks
+        (:meth:`~seeknav.planning.costmap.Costmap.set_provisional_marks`), they are dropped and
+        the frontiers judged again. Frontiers found unreachable are kept as such (never retried)
+        only when judged without provisional marks."""
+        sure = len(self.costmap.provisional_marks) == 0
+        target = self._select_on(map_T_base, keep_unreachable=sure)
+        if target is None and not sure and self.costmap.drop_provisional_marks():
+            target = self._select_on(map_T_base, keep_unreachable=True)
+        return target
+
+    def _select_on(self, map_T_base: Pose2, *, keep_unreachable: bool) -> NDArray[np.float64] | None:
         p = self.params
         cm = self.costmap
         self.frontiers = find_frontiers(self.map, min_size=p.min_frontier_size)
@@ -366,7 +378,8 @@ class FrontierExplorer:
                     rr, cc = np.unravel_index(np.argmin(window), window.shape)
                     target_cell = np.array([r0 + rr, c0 + cc])
             if target_cell is None:
-                self.unreachable.append(f.centroid)
+                if keep_unreachable:
+                    self.unreachable.append(f.centroid)
                 continue
             xy = cm.cell_to_world(target_cell)[0]
             if self._marked(xy):

@@ -26,6 +26,10 @@ Failsafes (all measured on the pose estimate and the laser, never on ground trut
   (glass) while its wheels' odometry runs on. The navigator marks the costmap's mark layer
   just ahead of where the robot got stuck, records a :class:`StuckEvent` (a localizer can
   reset its estimate to that pose) and runs a recovery before replanning;
+- **provisional marks** (:meth:`Costmap.set_provisional_marks`: where an obstacle found by
+  contact probably goes on) count as obstacles until they leave no path, no free goal or no
+  free start: the navigator then drops them, records a ``relaxed`` event and plans on what is
+  sure;
 - **goal tolerance**: success within ``goal_tolerance`` metres of the goal position.
 
 References
@@ -39,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -101,7 +105,7 @@ class NavigatorParams:
 
 @dataclass(frozen=True, slots=True)
 class NavEvent:
-    """Something the navigator did: ``kind`` is ``plan``, ``replan``, ``recovery``,
+    """Something the navigator did: ``kind`` is ``plan``, ``replan``, ``recovery``, ``relaxed``,
     ``succeeded`` or ``failed``; ``reason`` says why (``off_path``, ``blocked``, ``stalled``,
     ``periodic``, ``no_path``...)."""
 
@@ -435,6 +439,10 @@ class Navigator:
             path = self.planner.plan(self.costmap, map_T_base.translation, self.goal)
         except PlanningError as exc:
             kind = type(exc).__name__
+            if kind in ("NoPathFound", "GoalOccupied", "StartOccupied") and self.costmap.drop_provisional_marks():
+                # where an unseen obstacle only probably goes on leaves no way: plan on what is sure
+                self.events.append(NavEvent(now, "relaxed", trigger, f"provisional marks dropped: {exc}"))
+                return self._plan(now, map_T_base)
             if kind in ("GoalOutsideMap", "StartOutsideMap", "GoalOccupied"):
                 return self._fail(now, {"GoalOutsideMap": "goal_outside_map", "StartOutsideMap": "start_outside_map",
                                         "GoalOccupied": "goal_occupied"}[kind], str(exc))
