@@ -12,10 +12,11 @@ line fitted through their touched points is marked from end to end and beyond ea
 
 How far a pane goes on beyond what the contacts prove, one contact cannot tell: a pane touched
 near one end and marked 0.6 m either way is touched again at its other end when the detour
-goes round the short mark (the lab's 1.4 m pane, touched at its lower end, was touched again
-at its upper end in 1 of 5 runs, and in 4 of 5 when only the piece across the way was made
-longer: the pane was hit at 45 degrees). :class:`ContactMemory` with ``assumed_length`` also
-gives **provisional** marks, the same pieces and fan ``assumed_length`` either way
+goes round the short mark (the lab's 1.4 m pane, touched near one end at about 45 degrees, was
+touched again at its other end in 4 of 5 runs, also when only the piece across the way was
+assumed 1.5 m long; with the fan assumed 1.0 m long, in none). :class:`ContactMemory` with
+``assumed_length`` also gives **provisional** marks, the same pieces and fan ``assumed_length``
+either way
 (:meth:`~seeknav.planning.costmap.Costmap.set_provisional_marks`): the planner keeps clear
 of them while that leaves a way, and drops them when they close the only one.
 """
