@@ -9,7 +9,11 @@ echoes, black frames), ``far`` (landmarks first seen 3.6-4.0 m away), ``l-room-b
 forward landmark visible: the right answer is to give up after the full turn, as in
 ``blind``), ``corridor`` (a 12 m corridor with four doors), ``round-room`` (a 16-sided hall)
 and ``clutter-sizes`` (posters of 0.4, 0.45 and 0.9 m among eleven pieces of furniture, one
-below the laser's beam). Per run, by the simulator's ground truth:
+below the laser's beam), ``decoy`` (a look-alike notice on F1's template 1.3 m from it, seen
+first; F2 at 50 degrees to the line of sight, a 0.4 m B) and ``gallery`` (a 10 x 2.6 m gallery
+with four doorways, pillars and a bench below the beam leaving 0.7 m gaps, boards at 50-55
+degrees, a 0.4 m F2; slipping feet, a blind laser sector, motion blur, overexposed frames). Per
+run, by the simulator's ground truth:
 
 - *reports success*: the mission says it succeeded;
 - *all within 0.15 m*: every landmark's estimate within 0.15 m of the poster's centre;
@@ -20,8 +24,9 @@ below the laser's beam). Per run, by the simulator's ground truth:
   than a failure).
 
 Find-object (``seeknav find-object``, graph SLAM): ``lab-five-goals`` and the held-out
-``office`` and ``glass-hall`` (a glass pane in line with a partition and a free-standing glass
-screen); *good* is success with the robot truly within 0.5 m of the object, *false success* a
+``office``, ``glass-hall`` (a glass pane in line with a partition and a free-standing glass
+screen) and ``annex`` (the target in an annex behind a 0.8 m door, first seen through it 4-5 m
+away; three glass panes; slipping wheels); *good* is success with the robot truly within 0.5 m of the object, *false success* a
 reported success without it.
 
 Contacts (both missions): *contacts with what the laser sees* (must be 0) and *most contacts
@@ -60,8 +65,8 @@ SCENES = Path(__file__).resolve().parent / "scenes"
 FAULTY = {"laser": {"drop_prob": 0.1}, "camera": {"black_prob": 0.1}}
 """The faults of the ``faulty`` variant."""
 LANDMARK_SCENES = ("nao-three-landmarks", "moved", "faulty", "blind", "l-room", "occluder", "l-room-faults", "far",
-                   "l-room-blind", "corridor", "round-room", "clutter-sizes")
-FIND_OBJECT_SCENES = ("lab-five-goals", "office", "glass-hall")
+                   "l-room-blind", "corridor", "round-room", "clutter-sizes", "decoy", "gallery")
+FIND_OBJECT_SCENES = ("lab-five-goals", "office", "glass-hall", "annex")
 BLIND = ("blind", "l-room-blind")
 SAFE, ARRIVAL_TOLERANCE, LANDMARK_TOLERANCE, OBJECT_TOLERANCE = 0.30, 0.10, 0.15, 0.5
 

@@ -1,10 +1,14 @@
-"""Draw the procedural poster textures of the held-out scenes (``notice.png``, ``shapes.png``).
+"""Draw the procedural poster textures of the held-out scenes (``notice.png``, ``shapes.png``,
+``notice-b.png``).
 
 Run from anywhere: ``python benchmarks/scenes/textures/make_textures.py``; the same files come
 out every time (a fixed seed). ``notice.png`` is a printed notice (lines of text in several
 fonts and sizes, a frame and a pictogram), ``shapes.png`` a poster of overlapping filled
 polygons and discs of many grey levels: two kinds of surface the photographic textures of the
 other scenes do not have (thin strokes, large flat regions with straight edges).
+``notice-b.png`` is a second notice printed on the same template (the same frame, title and
+pictogram, other words in the body): the decoy of the ``decoy`` scene, similar to ``notice.png``
+but not the same poster.
 """
 
 from __future__ import annotations
@@ -65,6 +69,8 @@ def main() -> None:
     rng = np.random.default_rng(2026)
     cv2.imwrite(str(HERE / "notice.png"), notice(rng))
     cv2.imwrite(str(HERE / "shapes.png"), shapes(rng))
+    # its own generator, so the two files above stay as they were
+    cv2.imwrite(str(HERE / "notice-b.png"), notice(np.random.default_rng(2027)))
 
 
 if __name__ == "__main__":
