@@ -128,3 +128,50 @@ def test_a_model_with_views_needs_confidence_so_unrelated_scenes_stay_unrecogniz
         assert not det.found and not det.confident
     hit = rec.detect(scene, rng=np.random.default_rng(0))
     assert hit.found and hit.confident and grade_outline(outline_coverage(hit.outline, BOX_TRUE_OUTLINE)) == "good"
+
+
+def _projected(image: np.ndarray, H: np.ndarray, *, gain: float = 1.0, offset: float = 0.0,
+               noise: float = 0.0) -> np.ndarray:
+    """``image`` projected by ``H`` into a 640 x 480 grey scene, under other lighting, with noise."""
+    scene = cv2.warpPerspective(image.astype(np.float32), H, (640, 480), borderValue=100.0)
+    scene = gain * scene + offset + np.random.default_rng(5).normal(0.0, noise, scene.shape)
+    return np.clip(scene, 0, 255).astype(np.uint8)
+
+
+def test_a_look_alike_that_shares_half_of_the_object_does_not_look_like_it(boat_crop, graf_crop):
+    from seeknav.vision.recognition import appearance_agreement
+
+    h, w = boat_crop.shape
+    look_alike = boat_crop.copy()
+    look_alike[:, w // 2:] = graf_crop[:h, w // 2:w]  # the same left half, another right half
+    H = np.array([[0.9, 0.12, 120.0], [-0.06, 0.95, 60.0], [2e-4, 1e-4, 1.0]])
+    model = train_object_model([boat_crop], method="harris-sift", rng=np.random.default_rng(0))
+    fake = _projected(look_alike, H, gain=0.8, offset=20.0, noise=3.0)
+    det = FeatureRecognizer(model).detect(fake, rng=np.random.default_rng(0))
+    assert det.found and det.inliers >= 20  # the matches on the shared half make a detection
+    assert appearance_agreement(boat_crop, fake, det.homography) < 0.7
+    real = _projected(boat_crop, H, gain=0.8, offset=20.0, noise=3.0)
+    det = FeatureRecognizer(model).detect(real, rng=np.random.default_rng(0))
+    assert appearance_agreement(boat_crop, real, det.homography) > 0.95  # lighting and noise aside
+
+
+def test_appearance_agreement_compares_a_far_view_at_its_own_resolution(boat_crop):
+    from seeknav.vision.recognition import appearance_agreement
+
+    H = np.array([[0.25, 0.0, 300.0], [0.0, 0.25, 200.0], [0.0, 0.0, 1.0]])  # a quarter of the size
+    small = cv2.resize(boat_crop, None, fx=0.25, fy=0.25, interpolation=cv2.INTER_AREA)
+    scene = np.full((480, 640), 100, np.uint8)
+    scene[200:200 + small.shape[0], 300:300 + small.shape[1]] = small
+    assert appearance_agreement(boat_crop, scene, H) > 0.9
+    flipped = scene.copy()
+    flipped[200:200 + small.shape[0], 300:300 + small.shape[1]] = small[::-1, ::-1]
+    assert appearance_agreement(boat_crop, flipped, H) < 0.5
+
+
+def test_appearance_agreement_cannot_tell_without_enough_of_the_object_in_view(boat_crop):
+    from seeknav.vision.recognition import appearance_agreement
+
+    outside = np.array([[1.0, 0.0, 700.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])  # right of the frame
+    assert np.isnan(appearance_agreement(boat_crop, np.full((480, 640), 90, np.uint8), outside))
+    flat = np.array([[1.0, 0.0, 10.0], [0.0, 1.0, 10.0], [0.0, 0.0, 1.0]])
+    assert np.isnan(appearance_agreement(boat_crop, np.full((480, 640), 90, np.uint8), flat))

@@ -229,6 +229,13 @@ class LandmarkMissionConfig:
         of the laser's noise. Otherwise it walks the difference (or backs off a little when it
         cannot see the landmark) and measures again, ``arrival_tries`` times at most; then it
         says it cannot confirm and stops.
+    min_appearance
+        At arrival the landmark fills the view, and a recognition there counts only when the
+        frame looks like the landmark's training image over the whole visible outline (a
+        correlation of at least this, :func:`~seeknav.vision.recognition.appearance_agreement`;
+        landmarks trained without their image are not checked): a look-alike poster (the same
+        template, title or pictogram, other content) matches the model with many inliers on
+        what they share, but not here.
     stall_after, max_stalls
         An approach that gets no closer (by 5 cm) for ``stall_after`` seconds, the way blocked
         where no detour is free, steps aside (``sidestep``) and looks again, ``max_stalls``
@@ -288,6 +295,7 @@ class LandmarkMissionConfig:
     max_relocations: int = 2
     arrival_tolerance: float = 0.10
     arrival_tries: int = 4
+    min_appearance: float = 0.85
     sidestep: float = 0.4
     stall_after: float = 10.0
     max_stalls: int = 3
@@ -316,6 +324,8 @@ class LandmarkMissionConfig:
             raise ValueError(f"max_relocations must be >= 0, got {self.max_relocations}")
         if not (self.arrival_tolerance > 0 and self.arrival_tries >= 1 and self.max_rejections >= 0):
             raise ValueError("need arrival_tolerance > 0, arrival_tries >= 1 and max_rejections >= 0")
+        if not -1.0 <= self.min_appearance <= 1.0:
+            raise ValueError(f"min_appearance must be in [-1, 1], got {self.min_appearance}")
         if self.localization not in LOCALIZATIONS:
             raise ValueError(f"localization must be one of {', '.join(LOCALIZATIONS)}, got {self.localization!r}")
 
@@ -337,6 +347,9 @@ class Landmark:
     width: float | None = None
     """The board's width, metres, when known: a laser fix must then subtend the width the
     outline has (:func:`~seeknav.slam.target.verify_board`)."""
+    image: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+    """The image it was trained on, when known: the arrival's recognition must then look like
+    it over the whole visible outline (:func:`~seeknav.vision.recognition.appearance_agreement`)."""
 
 
 def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator, min_score: int,
@@ -357,7 +370,7 @@ def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator,
     return [
         Landmark(p.name, p.role, make_recognizer(method, [p.texture], rng=rng, min_score=min_score, tilts=tilts,
                                                  name=p.name),
-                 width=getattr(p, "width", None))
+                 width=getattr(p, "width", None), image=p.texture)
         for p in posters if p.role in ("forward", "back")
     ]
 
@@ -1095,6 +1108,8 @@ class LandmarkMission(TracedMission):
         name = self.target
         hit = self._recognize(frame, [name])
         located = None
+        if hit is not None and not self._looks_like(name, hit[1], frame):
+            hit = None
         if hit is not None:
             located, why = self._fix(name, hit[1], frame)
         if located is None and self._frames_seen_in_state < 6:
@@ -1134,6 +1149,22 @@ class LandmarkMission(TracedMission):
         self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; walking {walk:+.2f} m")
         self.robot.command_step(Pose2(0.0, 0.0, bearing))
         self._start_motion(Pose2(walk, 0.0, 0.0), "verify")
+
+    def _looks_like(self, name: str, detection: Detection, frame: CameraFrame) -> bool:
+        """Whether the frame looks like ``name``'s training image where ``detection`` puts it
+        (``min_appearance``; True when the image or the homography is unknown, or too little
+        of the outline is in view to tell)."""
+        from seeknav.vision.recognition import appearance_agreement
+
+        image = self.landmarks[name].image
+        if image is None or detection.homography is None:
+            return True
+        agreement = appearance_agreement(image, frame.image, detection.homography)
+        if not agreement < self.config.min_appearance:  # NaN: cannot tell
+            return True
+        self._log("look-alike", f"{name}: the view correlates {agreement:.2f} with its image "
+                                f"(needs {self.config.min_appearance:.2f}): another poster")
+        return False
 
     def _arrival_verified(self, name: str, located) -> None:
         """The laser measured ``name``'s board at the safe distance: the arrival counts."""

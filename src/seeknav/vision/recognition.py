@@ -67,6 +67,7 @@ __all__ = [
     "Confidence",
     "detection_confidence",
     "homography_anisotropy",
+    "appearance_agreement",
     "Recognizer",
     "ObjectModel",
     "train_object_model",
@@ -237,6 +238,72 @@ def detection_confidence(H: np.ndarray, *, correspondences: int, inliers: int, m
     ratio = inliers / correspondences if correspondences else 0.0
     return Confidence(float(ratio), aniso, float(scale), float(nfa),
                       bool(nfa < max_log10_nfa and aniso <= max_anisotropy and is_convex_quad(scene_outline)))
+
+
+def appearance_agreement(reference: np.ndarray, scene: np.ndarray, H: np.ndarray, *, erode_px: int = 2,
+                         min_pixels: int = 200) -> float:
+    """How much the scene looks like the reference image where a homography puts it.
+
+    The reference (the training image, model pixels) is projected into the scene by ``H``,
+    smoothed first to the scene's resolution where it appears smaller there (so a far view is
+    compared at the detail it can show), and compared with the scene by zero-mean normalized
+    cross-correlation over the projected outline's pixels inside the frame (``erode_px`` in
+    from its edge). Unlike the match count or the inliers, this looks at the whole visible
+    object: a look-alike that shares a title, a frame or a pictogram with the object gives a
+    homography with many inliers there, but its other parts do not correlate. It is invariant
+    to the lighting's gain and offset.
+
+    Parameters
+    ----------
+    reference
+        ``(rows, cols)`` grey image of the object (model pixels).
+    scene
+        ``(rows, cols)`` grey image of the scene.
+    H
+        3x3 homography, model pixels to scene pixels.
+    erode_px
+        Pixels left out along the projected outline's edge (the board's border, interpolation).
+    min_pixels
+        Fewer compared pixels than this: NaN (too little of the object in view to tell).
+
+    Returns
+    -------
+    float
+        The correlation in ``[-1, 1]`` (1: the scene shows the reference there); NaN when too
+        little of the outline is in the frame or either side is flat.
+
+    Examples
+    --------
+    >>> ref = np.random.default_rng(0).integers(0, 256, (60, 80)).astype(np.uint8)
+    >>> scene = np.zeros((120, 160), np.uint8); scene[20:80, 30:110] = ref
+    >>> H = np.array([[1.0, 0, 30], [0, 1, 20], [0, 0, 1]])
+    >>> round(appearance_agreement(ref, scene, H), 3)
+    1.0
+    """
+    ref = check_gray(reference, name="reference").astype(np.float32)
+    img = check_gray(scene, name="scene")
+    Hm = np.asarray(H, np.float64)
+    rows, cols = ref.shape
+    outline = project_points(Hm, rectangle(cols, rows))
+    if not np.isfinite(outline).all():
+        return math.nan
+    scale = math.sqrt(polygon_area(outline) / (rows * cols))
+    if 0 < scale < 1:  # the reference's detail finer than the scene's pixels: smooth it first
+        ref = cv2.GaussianBlur(ref, (0, 0), 0.5 / scale)
+    size = (img.shape[1], img.shape[0])
+    projected = cv2.warpPerspective(ref, Hm, size, flags=cv2.INTER_LINEAR)
+    mask = cv2.warpPerspective(np.ones((rows, cols), np.uint8), Hm, size, flags=cv2.INTER_NEAREST)
+    if erode_px > 0:
+        mask = cv2.erode(mask, np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8), borderValue=0)
+    inside = mask.astype(bool)
+    if np.count_nonzero(inside) < min_pixels:
+        return math.nan
+    a = projected[inside].astype(np.float64)
+    b = img[inside].astype(np.float64)
+    a -= a.mean()
+    b -= b.mean()
+    den = math.sqrt(float(a @ a) * float(b @ b))
+    return float(a @ b) / den if den > 0 else math.nan
 
 
 class Recognizer(Protocol):
