@@ -61,7 +61,7 @@ from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
 __all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES", "train_landmarks",
-           "frame_is_informative", "confirmed_returns"]
+           "frame_is_informative", "confirmed_returns", "walk_before_touching"]
 
 Status = Literal["running", "succeeded", "failed"]
 Look = Callable[["CameraFrame", Sequence[str]], tuple["Features | None", list[tuple[str, "Detection"]]]]
@@ -117,6 +117,49 @@ def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: floa
     """
     clipped = np.count_nonzero((image <= dark) | (image >= bright))
     return bool(clipped <= max_clipped_fraction * image.size)
+
+
+def walk_before_touching(points: NDArray[np.float64], heading: float, radius: float) -> float:
+    """How far a round body can walk straight before it touches one of ``points``.
+
+    The body, of ``radius`` metres, starts at the origin of the points' frame and walks along
+    ``heading`` (radians, that frame); a point ``along`` metres ahead and ``across`` to the side
+    (``|across| < radius``) is touched after ``along - sqrt(radius^2 - across^2)``. This is the
+    exact limit for a board seen at a steep angle, whose near edge comes within the body's
+    radius to the side before its centre is reached.
+
+    Parameters
+    ----------
+    points
+        ``(n, 2)`` obstacle points, metres.
+    heading
+        Direction of the walk, radians.
+    radius
+        The body's radius, metres.
+
+    Returns
+    -------
+    float
+        Metres, ``>= 0`` (0 when a point already touches the body); ``inf`` when no point lies
+        in the body's way.
+
+    Examples
+    --------
+    >>> walk_before_touching(np.array([[1.0, 0.0], [0.5, 0.3]]), 0.0, 0.2)  # the side point is clear
+    0.8
+    >>> round(walk_before_touching(np.array([[0.3, 0.12]]), 0.0, 0.2), 3)  # an edge to the side
+    0.14
+    """
+    pts = np.asarray(points, np.float64).reshape(-1, 2)
+    c, s_ = math.cos(heading), math.sin(heading)
+    along = pts[:, 0] * c + pts[:, 1] * s_
+    across = -pts[:, 0] * s_ + pts[:, 1] * c
+    inside = np.abs(across) < radius
+    ahead = along[inside] + np.sqrt(radius * radius - across[inside] ** 2) > 0  # not already passed
+    if not ahead.any():
+        return math.inf
+    reach = along[inside][ahead] - np.sqrt(radius * radius - across[inside][ahead] ** 2)
+    return float(max(0.0, reach.min()))
 
 
 def confirmed_returns(scan: LaserScan, *, max_gap: float = 0.20) -> NDArray[np.bool_]:
@@ -980,6 +1023,14 @@ class LandmarkMission(TracedMission):
         along = self._corridor_points(heading, length, ignore=ignore)
         return length if along.size == 0 else max(0.0, min(length, float(along.min()) - self.config.body_radius))
 
+    def _walk_to_board(self, heading: float, centre: NDArray[np.float64], radius: float) -> float:
+        """How far the body (``body_radius``) can walk along ``heading`` (radians, robot frame)
+        before it touches the obstacle points within ``radius`` of ``centre`` (``base_link``:
+        the board walked up to, which :meth:`_free_length` leaves out)."""
+        points = self._obstacle_points()
+        near = points[np.linalg.norm(points - np.asarray(centre)[:2], axis=1) <= radius] if points.size else points
+        return walk_before_touching(near, heading, self.config.body_radius)
+
     def _corridor_points(self, heading: float, length: float, *, contact_weight: int = 1,
                          ignore: tuple[NDArray[np.float64], float] | None = None) -> NDArray[np.float64]:
         """How far along ``heading`` the obstacle points inside its corridor lie, metres."""
@@ -1137,9 +1188,12 @@ class LandmarkMission(TracedMission):
             self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; backing {error:+.2f} m")
             self._step_back(-error, "verify")
             return
-        # what stands in the way, the board itself aside (an oblique board's near edge is closer)
+        # what stands in the way, the board itself aside (an oblique board's near edge is closer);
+        # the board's own points only as far as the round body would touch them (a board at 50-60
+        # degrees to the line of sight has its near edge within the body's radius to the side)
         board = (self.landmarks[name].width or 0.6) / 2 + 0.1
-        walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)))
+        walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)),
+                   self._walk_to_board(bearing, located.point, board))
         if walk < 0.02:
             if within:  # as close as the way allows, and within the tolerance
                 self._arrival_verified(name, located)
