@@ -6,8 +6,10 @@ landmark recognized (score >= N): it builds the line map of what the laser sees,
 landmark by the laser range along the camera bearing (so only recognized objects become
 landmarks), adds it to EKF-SLAM, and walks to it with the fractional-order heading controller,
 checking that it stays in view, until the safe distance; there it recognizes the landmark
-again and measures the distance to its board with the laser, and has arrived only when that is
-the safe distance (within ``arrival_tolerance``); then it turns right and looks for the next.
+again (the view must also look like its training image, so a look-alike poster that shares
+features with it is not taken for it) and measures the distance to its board with the laser,
+and has arrived only when that is the safe distance (within ``arrival_tolerance``); then it
+turns right and looks for the next.
 After ``forward_landmarks`` forward landmarks it turns around and walks back to a back
 landmark. Every action is spoken, every ending (a time limit too, :meth:`LandmarkMission.abort`,
 and a robot that fell or whose link is lost: :class:`~seeknav.robot.RobotFault`) has its line
