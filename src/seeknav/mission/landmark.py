@@ -6,8 +6,10 @@ landmark recognized (score >= N): it builds the line map of what the laser sees,
 landmark by the laser range along the camera bearing (so only recognized objects become
 landmarks), adds it to EKF-SLAM, and walks to it with the fractional-order heading controller,
 checking that it stays in view, until the safe distance; there it recognizes the landmark
-again and measures the distance to its board with the laser, and has arrived only when that is
-the safe distance (within ``arrival_tolerance``); then it turns right and looks for the next.
+again (the view must also look like its training image, so a look-alike poster that shares
+features with it is not taken for it) and measures the distance to its board with the laser,
+and has arrived only when that is the safe distance (within ``arrival_tolerance``); then it
+turns right and looks for the next.
 After ``forward_landmarks`` forward landmarks it turns around and walks back to a back
 landmark. Every action is spoken, every ending (a time limit too, :meth:`LandmarkMission.abort`,
 and a robot that fell or whose link is lost: :class:`~seeknav.robot.RobotFault`) has its line
@@ -61,7 +63,7 @@ from seeknav.vision.features import FeatureMethod, Features
 from seeknav.vision.recognition import Detection, FeatureRecognizer
 
 __all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES", "train_landmarks",
-           "frame_is_informative", "confirmed_returns"]
+           "frame_is_informative", "confirmed_returns", "walk_before_touching"]
 
 Status = Literal["running", "succeeded", "failed"]
 Look = Callable[["CameraFrame", Sequence[str]], tuple["Features | None", list[tuple[str, "Detection"]]]]
@@ -117,6 +119,49 @@ def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: floa
     """
     clipped = np.count_nonzero((image <= dark) | (image >= bright))
     return bool(clipped <= max_clipped_fraction * image.size)
+
+
+def walk_before_touching(points: NDArray[np.float64], heading: float, radius: float) -> float:
+    """How far a round body can walk straight before it touches one of ``points``.
+
+    The body, of ``radius`` metres, starts at the origin of the points' frame and walks along
+    ``heading`` (radians, that frame); a point ``along`` metres ahead and ``across`` to the side
+    (``|across| < radius``) is touched after ``along - sqrt(radius^2 - across^2)``. This is the
+    exact limit for a board seen at a steep angle, whose near edge comes within the body's
+    radius to the side before its centre is reached.
+
+    Parameters
+    ----------
+    points
+        ``(n, 2)`` obstacle points, metres.
+    heading
+        Direction of the walk, radians.
+    radius
+        The body's radius, metres.
+
+    Returns
+    -------
+    float
+        Metres, ``>= 0`` (0 when a point already touches the body); ``inf`` when no point lies
+        in the body's way.
+
+    Examples
+    --------
+    >>> walk_before_touching(np.array([[1.0, 0.0], [0.5, 0.3]]), 0.0, 0.2)  # the side point is clear
+    0.8
+    >>> round(walk_before_touching(np.array([[0.3, 0.12]]), 0.0, 0.2), 3)  # an edge to the side
+    0.14
+    """
+    pts = np.asarray(points, np.float64).reshape(-1, 2)
+    c, s_ = math.cos(heading), math.sin(heading)
+    along = pts[:, 0] * c + pts[:, 1] * s_
+    across = -pts[:, 0] * s_ + pts[:, 1] * c
+    inside = np.abs(across) < radius
+    ahead = along[inside] + np.sqrt(radius * radius - across[inside] ** 2) > 0  # not already passed
+    if not ahead.any():
+        return math.inf
+    reach = along[inside][ahead] - np.sqrt(radius * radius - across[inside][ahead] ** 2)
+    return float(max(0.0, reach.min()))
 
 
 def confirmed_returns(scan: LaserScan, *, max_gap: float = 0.20) -> NDArray[np.bool_]:
@@ -229,6 +274,13 @@ class LandmarkMissionConfig:
         of the laser's noise. Otherwise it walks the difference (or backs off a little when it
         cannot see the landmark) and measures again, ``arrival_tries`` times at most; then it
         says it cannot confirm and stops.
+    min_appearance
+        At arrival the landmark fills the view, and a recognition there counts only when the
+        frame looks like the landmark's training image over the whole visible outline (a
+        correlation of at least this, :func:`~seeknav.vision.recognition.appearance_agreement`;
+        landmarks trained without their image are not checked): a look-alike poster (the same
+        template, title or pictogram, other content) matches the model with many inliers on
+        what they share, but not here.
     stall_after, max_stalls
         An approach that gets no closer (by 5 cm) for ``stall_after`` seconds, the way blocked
         where no detour is free, steps aside (``sidestep``) and looks again, ``max_stalls``
@@ -288,6 +340,7 @@ class LandmarkMissionConfig:
     max_relocations: int = 2
     arrival_tolerance: float = 0.10
     arrival_tries: int = 4
+    min_appearance: float = 0.85
     sidestep: float = 0.4
     stall_after: float = 10.0
     max_stalls: int = 3
@@ -316,6 +369,8 @@ class LandmarkMissionConfig:
             raise ValueError(f"max_relocations must be >= 0, got {self.max_relocations}")
         if not (self.arrival_tolerance > 0 and self.arrival_tries >= 1 and self.max_rejections >= 0):
             raise ValueError("need arrival_tolerance > 0, arrival_tries >= 1 and max_rejections >= 0")
+        if not -1.0 <= self.min_appearance <= 1.0:
+            raise ValueError(f"min_appearance must be in [-1, 1], got {self.min_appearance}")
         if self.localization not in LOCALIZATIONS:
             raise ValueError(f"localization must be one of {', '.join(LOCALIZATIONS)}, got {self.localization!r}")
 
@@ -337,6 +392,9 @@ class Landmark:
     width: float | None = None
     """The board's width, metres, when known: a laser fix must then subtend the width the
     outline has (:func:`~seeknav.slam.target.verify_board`)."""
+    image: NDArray[np.uint8] | None = field(default=None, repr=False, compare=False)
+    """The image it was trained on, when known: the arrival's recognition must then look like
+    it over the whole visible outline (:func:`~seeknav.vision.recognition.appearance_agreement`)."""
 
 
 def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator, min_score: int,
@@ -357,7 +415,7 @@ def train_landmarks(posters: Sequence, *, method: str, rng: np.random.Generator,
     return [
         Landmark(p.name, p.role, make_recognizer(method, [p.texture], rng=rng, min_score=min_score, tilts=tilts,
                                                  name=p.name),
-                 width=getattr(p, "width", None))
+                 width=getattr(p, "width", None), image=p.texture)
         for p in posters if p.role in ("forward", "back")
     ]
 
@@ -967,6 +1025,14 @@ class LandmarkMission(TracedMission):
         along = self._corridor_points(heading, length, ignore=ignore)
         return length if along.size == 0 else max(0.0, min(length, float(along.min()) - self.config.body_radius))
 
+    def _walk_to_board(self, heading: float, centre: NDArray[np.float64], radius: float) -> float:
+        """How far the body (``body_radius``) can walk along ``heading`` (radians, robot frame)
+        before it touches the obstacle points within ``radius`` of ``centre`` (``base_link``:
+        the board walked up to, which :meth:`_free_length` leaves out)."""
+        points = self._obstacle_points()
+        near = points[np.linalg.norm(points - np.asarray(centre)[:2], axis=1) <= radius] if points.size else points
+        return walk_before_touching(near, heading, self.config.body_radius)
+
     def _corridor_points(self, heading: float, length: float, *, contact_weight: int = 1,
                          ignore: tuple[NDArray[np.float64], float] | None = None) -> NDArray[np.float64]:
         """How far along ``heading`` the obstacle points inside its corridor lie, metres."""
@@ -1095,6 +1161,8 @@ class LandmarkMission(TracedMission):
         name = self.target
         hit = self._recognize(frame, [name])
         located = None
+        if hit is not None and not self._looks_like(name, hit[1], frame):
+            hit = None
         if hit is not None:
             located, why = self._fix(name, hit[1], frame)
         if located is None and self._frames_seen_in_state < 6:
@@ -1122,9 +1190,12 @@ class LandmarkMission(TracedMission):
             self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; backing {error:+.2f} m")
             self._step_back(-error, "verify")
             return
-        # what stands in the way, the board itself aside (an oblique board's near edge is closer)
+        # what stands in the way, the board itself aside (an oblique board's near edge is closer);
+        # the board's own points only as far as the round body would touch them (a board at 50-60
+        # degrees to the line of sight has its near edge within the body's radius to the side)
         board = (self.landmarks[name].width or 0.6) / 2 + 0.1
-        walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)))
+        walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)),
+                   self._walk_to_board(bearing, located.point, board))
         if walk < 0.02:
             if within:  # as close as the way allows, and within the tolerance
                 self._arrival_verified(name, located)
@@ -1134,6 +1205,22 @@ class LandmarkMission(TracedMission):
         self._log("verify", f"{name}: the laser puts its board {measured:.2f} m away; walking {walk:+.2f} m")
         self.robot.command_step(Pose2(0.0, 0.0, bearing))
         self._start_motion(Pose2(walk, 0.0, 0.0), "verify")
+
+    def _looks_like(self, name: str, detection: Detection, frame: CameraFrame) -> bool:
+        """Whether the frame looks like ``name``'s training image where ``detection`` puts it
+        (``min_appearance``; True when the image or the homography is unknown, or too little
+        of the outline is in view to tell)."""
+        from seeknav.vision.recognition import appearance_agreement
+
+        image = self.landmarks[name].image
+        if image is None or detection.homography is None:
+            return True
+        agreement = appearance_agreement(image, frame.image, detection.homography)
+        if not agreement < self.config.min_appearance:  # NaN: cannot tell
+            return True
+        self._log("look-alike", f"{name}: the view correlates {agreement:.2f} with its image "
+                                f"(needs {self.config.min_appearance:.2f}): another poster")
+        return False
 
     def _arrival_verified(self, name: str, located) -> None:
         """The laser measured ``name``'s board at the safe distance: the arrival counts."""
