@@ -25,14 +25,18 @@ a robust GTSAM back end.
    ties the trajectory to the candidate's part of the map (a closure inside a room does not
    narrow the window for places left long ago). The newest keyframes (a query cloud) are
    matched against the candidate's neighbourhood by an exact branch-and-bound correlative
-   search over that window (Hess et al. 2016, section V) on a likelihood field of the candidate's points and
-   of the surfaces between them, refined by point-to-line Gauss-Newton, and accepted only
-   when the match is strict: a high correlative score, a large fraction of query points on
-   the candidate's surfaces, enough of them, a small covariance in every direction, and a
+   search (Hess et al. 2016, section V; the bound of a block that reaches past the field's
+   border is that of the border's block) on a likelihood field of the candidate's points and
+   of the surfaces between them, first in a fresh closure's window around the estimate and
+   over the candidate's whole window when that fails, refined by point-to-line Gauss-Newton,
+   and accepted only when the match is strict: a high correlative score, a large fraction of
+   query points on the candidate's surfaces, a small covariance in every direction, and a
    refinement that stays where the search put it. Score and fraction count against the
    query points that the candidate's scans could have seen (on a beam with a return, not
-   behind it), so that a partial overlap (a large hall entered from elsewhere) is judged by
-   what overlaps. A weak verified closure that would move the map waits for a second,
+   behind it), so that a partial overlap (a large hall entered from elsewhere, a short-range
+   scanner's revisit) is judged by what overlaps. The edge of an accepted closure is
+   weakened along the translations that fit (nearly) as well as its match (a corridor, a
+   repeated structure), so that it ties only what it determines. A weak verified closure that would move the map waits for a second,
    independent match (a later query matched where it says the robot is, or another closure
    that implies the same correction) and is dropped without one: a single weak match in a
    large window may be an alias (the pairwise-consistency idea of E. Olson's single-cluster
@@ -166,11 +170,13 @@ class GraphSlamOptions:
     loop_min_visible_fraction
         At least this fraction of the query points must be visible to the candidate's scans.
     loop_min_inlier_fraction, loop_min_inliers
-        After refinement, at least this fraction of the visible query points (and this number)
-        on a surface. The number also bounds the visible points; at the query spacing it is
-        metres of matched surface (20: 2 m). A short-range scanner's query holds few points (the
-        4 m URG-04LX's, 70 to 130 on the Mines log), so a larger number would demand most of
-        the query overlap: partial revisits would fail, and the search window, which grows
+        After refinement, at least this fraction of the visible query points on a surface, of
+        at least this many visible query points (at the query spacing, metres of surface that
+        the candidate could have seen: 20, 2 m). The need for inliers is relative to what the
+        candidate's neighbourhood could see, not a number: a short-range scanner's query holds
+        few points (the 4 m URG-04LX's, 70 to 130 on the Mines log), and a revisit from
+        elsewhere sees a part of them (22 to 31 of 80 there, 12 to 17 of them on surfaces), so
+        a fixed count would reject the partial revisits, and the search window, which grows
         until a closure is accepted, would grow until aliased places fit.
     loop_max_sigma_xy, loop_max_sigma_theta
         Largest standard deviations of the refined match (every direction), at most.
@@ -181,6 +187,15 @@ class GraphSlamOptions:
         Floors ``(xy, theta)`` added to a loop edge's standard deviations (a loop closure
         matches against a neighbourhood of keyframes whose own relative poses carry the front
         end's errors: on the Radish logs accepted closures err by 3 to 9 cm, up to a degree).
+    loop_ambiguity_radius, loop_ambiguity_points
+        An accepted closure's edge is weakened along the translations within
+        ``loop_ambiguity_radius`` metres (and the search window) of its match whose correlative
+        score is at most ``loop_ambiguity_points`` below the best there (the score sums the
+        query points' likelihoods, so this is the evidence of that many points fully on a
+        surface): their second moment about the match, beyond the peak of the match itself, is
+        added to its covariance. A corridor or a repeated structure fits (nearly) equally well
+        along itself, and a closure there then ties only the directions it determines instead
+        of bending the map along the others.
     loop_corroboration, loop_strong_score
         A verified closure that disagrees with the estimate (it would move the map) and whose
         score is below ``loop_strong_score`` becomes an edge only with a second, independent
@@ -268,6 +283,8 @@ class GraphSlamOptions:
     loop_max_refine_shift: float = 0.3
     loop_max_refine_turn: float = math.radians(6.0)
     loop_edge_sigma_floor: tuple[float, float] = (0.05, math.radians(1.0))
+    loop_ambiguity_radius: float = 1.0
+    loop_ambiguity_points: float = 2.0
     loop_corroboration: float = 10.0
     loop_strong_score: float = 0.7
     loop_consistency_xy: float = 0.3
@@ -295,6 +312,8 @@ class GraphSlamOptions:
             raise ValueError("GraphSlamOptions: loop_corroboration must be >= 0, the loop consistency bounds > 0")
         if not self.gnc_step > 1:
             raise ValueError(f"GraphSlamOptions.gnc_step must be > 1, got {self.gnc_step}")
+        if not (self.loop_ambiguity_radius > 0 and self.loop_ambiguity_points >= 0):
+            raise ValueError("GraphSlamOptions: loop_ambiguity_radius must be > 0, loop_ambiguity_points >= 0")
         if not all(0 < getattr(self, f) <= 1 for f in ("min_fit", "loop_min_inlier_fraction", "loop_min_visible_fraction")):
             raise ValueError("GraphSlamOptions: min_fit, loop_min_inlier_fraction and loop_min_visible_fraction must be in (0, 1]")
 
@@ -576,6 +595,59 @@ def _score_at(grid, cells, dx, dy):  # pragma: no cover - jit
 
 
 @numba.njit(cache=True)
+def _equal_scores_moment(grid, cells, radius, basin, margin):  # pragma: no cover - jit
+    """Second moment ``(3,)`` = ``(xx, xy, yy)``, in cells squared, of the translations within
+    ``radius`` cells of zero whose score on ``grid`` is at most ``margin`` below the best one
+    there, counting as zero those within ``basin`` cells (the optimum's own peak, which the
+    match's Hessian describes) and averaged over all of them."""
+    n = 2 * radius + 1
+    scores = np.empty((n, n))
+    best = 0.0
+    for ix in range(n):
+        for iy in range(n):
+            v = _score_at(grid, cells, ix - radius, iy - radius)
+            scores[ix, iy] = v
+            if v > best:
+                best = v
+    out = np.zeros(3)
+    if best <= 0.0:
+        return out
+    count = 0
+    for ix in range(n):
+        for iy in range(n):
+            if scores[ix, iy] >= best - margin:
+                count += 1
+                dx = ix - radius
+                dy = iy - radius
+                if dx * dx + dy * dy > basin * basin:
+                    out[0] += dx * dx
+                    out[1] += dx * dy
+                    out[2] += dy * dy
+    return out / count
+
+
+@numba.njit(cache=True)
+def _bound_at(level, cells, dx, dy, size):  # pragma: no cover - jit
+    """Upper bound of :func:`_score_at` on the finest grid over the translations
+    ``[dx, dx + size) x [dy, dy + size)``, from ``level`` (the maxima over ``size x size``
+    cells starting at each cell). A point whose block starts before the grid's low border but
+    reaches into it is bounded by the block at the border (which holds every cell it can
+    reach), not by zero."""
+    nr, nc = level.shape
+    s = 0.0
+    for i in range(cells.shape[0]):
+        r = cells[i, 1] + dy
+        c = cells[i, 0] + dx
+        if r < 0 and r + size > 0:
+            r = 0
+        if c < 0 and c + size > 0:
+            c = 0
+        if 0 <= r < nr and 0 <= c < nc:
+            s += level[r, c]
+    return s
+
+
+@numba.njit(cache=True)
 def _branch_and_bound(levels, cells, window, min_score):  # pragma: no cover - jit
     """Exact search of the best ``(rotation, dx, dy)`` (Hess et al. 2016, algorithm 3).
 
@@ -602,7 +674,7 @@ def _branch_and_bound(levels, cells, window, min_score):  # pragma: no cover - j
             for iy in range(n_side):
                 dx = -window + ix * step
                 dy = -window + iy * step
-                root_score[k] = _score_at(levels[top], cells[a], dx, dy)
+                root_score[k] = _bound_at(levels[top], cells[a], dx, dy, step)
                 root_a[k] = a
                 root_x[k] = dx
                 root_y[k] = dy
@@ -655,7 +727,7 @@ def _branch_and_bound(levels, cells, window, min_score):  # pragma: no cover - j
                     yy = y0 + oy * half
                     if xx > window or yy > window:
                         continue
-                    cs[m] = _score_at(levels[h - 1], cells[a], xx, yy)
+                    cs[m] = _bound_at(levels[h - 1], cells[a], xx, yy, half)
                     cx[m] = xx
                     cy[m] = yy
                     m += 1
@@ -1290,15 +1362,7 @@ class GraphSlam:
         if not chosen:
             self._maybe_optimize(j)
             return
-        # the query: the latest keyframes in the frame of keyframe j
-        q_ids = range(max(0, j - o.loop_query_keyframes + 1), j + 1)
-        query_parts = []
-        for k in q_ids:
-            kf = self._keyframes[k]
-            near = kf.points[np.hypot(kf.points[:, 0], kf.points[:, 1]) <= o.loop_max_range]
-            query_parts.append(cur.between(self._graph.nodes[k]).transform_points(near.astype(np.float64)))
-        query_full = np.vstack(query_parts) if query_parts else np.zeros((0, 2))
-        query = _voxel(query_full, o.loop_query_spacing)
+        query = self._loop_query(j)
         self._expire_unconfirmed(path_j)
         urgent = self._corroborate(j, query, cur, path_j)
         for i in chosen:
@@ -1327,6 +1391,19 @@ class GraphSlam:
             self.optimize()
         else:
             self._maybe_optimize(j)
+
+    def _loop_query(self, j: int) -> NDArray[np.float64]:
+        """The query of a loop-closure search from keyframe ``j``: the points of the latest
+        ``loop_query_keyframes`` keyframes up to ``j`` (within ``loop_max_range``) in the frame
+        of ``j``, decimated to ``loop_query_spacing``."""
+        o = self.options
+        cur = self._graph.nodes[j]
+        parts = []
+        for k in range(max(0, j - o.loop_query_keyframes + 1), j + 1):
+            kf = self._keyframes[k]
+            near = kf.points[np.hypot(kf.points[:, 0], kf.points[:, 1]) <= o.loop_max_range]
+            parts.append(cur.between(self._graph.nodes[k]).transform_points(near.astype(np.float64)))
+        return _voxel(np.vstack(parts) if parts else np.zeros((0, 2)), o.loop_query_spacing)
 
     def _attempt(self, i: int, j: int, query: NDArray[np.float64], map_T_j: Pose2,
                  window_xy: float, window_theta: float) -> LoopClosure:
@@ -1463,6 +1540,25 @@ class GraphSlam:
         if len(cloud) < o.loop_min_inliers or len(query) < o.loop_min_inliers:
             return LoopClosure(i, j, None, False, "too_few_points")
         guess = map_T_i.between(map_T_j)  # i_T_j from the current estimate
+        ids = range(max(0, i - h), min(n, i + h + 1))
+        # the place the estimate predicts first (the window of a fresh closure): there a
+        # partial overlap's true place wins over an alias farther off that puts more of the
+        # query, points the candidate never saw, on some surface; the whole window only when
+        # that fails
+        if window_xy > o.loop_window_xy:
+            near = self._match_candidate(i, j, ids, cloud, fieldgrids, query, guess,
+                                         o.loop_window_xy, min(window_theta, o.loop_window_theta))
+            if near.accepted:
+                return near
+        return self._match_candidate(i, j, ids, cloud, fieldgrids, query, guess, window_xy, window_theta)
+
+    def _match_candidate(self, i: int, j: int, ids, cloud: _Cloud, fieldgrids, query: NDArray[np.float64],
+                         guess: Pose2, window_xy: float, window_theta: float) -> LoopClosure:
+        """The correlative search of ``query`` against keyframe ``i``'s neighbourhood ``ids``
+        (its ``cloud`` and search grids) within the window around ``guess``, and the strict
+        acceptance of :meth:`_verify`."""
+        o = self.options
+        map_T_i = self._graph.nodes[i]
         # the scores count against the query points that the candidate's scans could have seen:
         # the B&B bound is the least total a passing match can have
         # (a higher bound first prunes far more; the optimum above it is the optimum overall)
@@ -1473,7 +1569,6 @@ class GraphSlam:
             raw, seed = self._correlative(cloud, fieldgrids, query, guess, window_xy, window_theta, floor)
         if seed is None:
             return LoopClosure(i, j, None, False, "score", score=raw)
-        ids = range(max(0, i - h), min(n, i + h + 1))
         seen = self._visible(ids, map_T_i, seed.transform_points(query))
         visible = int(np.count_nonzero(seen))
         if visible < max(o.loop_min_inliers, o.loop_min_visible_fraction * len(query)):
@@ -1486,7 +1581,7 @@ class GraphSlam:
         fit = self._refine(cloud, query[seen], seed, None)
         if fit is None:
             return LoopClosure(i, j, None, False, "inliers", score=score)
-        if fit.inliers < o.loop_min_inlier_fraction * visible or fit.inliers < o.loop_min_inliers:
+        if fit.inliers < o.loop_min_inlier_fraction * visible:
             return LoopClosure(i, j, fit.pose, False, "inliers", score=score, fit=fit.fit)
         if fit.pose.distance_to(seed) > o.loop_max_refine_shift or abs(wrap_angle(fit.pose.theta - seed.theta)) > o.loop_max_refine_turn:
             return LoopClosure(i, j, fit.pose, False, "unstable", score=score, fit=fit.fit)
@@ -1495,5 +1590,26 @@ class GraphSlam:
         sth = math.sqrt(max(cov[2, 2], 0.0))
         if not (sxy <= o.loop_max_sigma_xy and sth <= o.loop_max_sigma_theta):
             return LoopClosure(i, j, fit.pose, False, "covariance", score=score, fit=fit.fit)
+        # a match that equally good translations surround (a corridor, a repeated structure)
+        # is weak along them: its edge is too, so that it cannot bend the map that way
+        cov = cov.copy()
+        cov[:2, :2] += self._ambiguity(fieldgrids, query[seen], fit.pose, min(window_xy, o.loop_ambiguity_radius))
         info = _information(_rotate_cov(cov, fit.pose.theta), o.loop_edge_sigma_floor)
         return LoopClosure(i, j, fit.pose, True, "accepted", score=score, fit=fit.fit, information=info)
+
+    def _ambiguity(self, fieldgrids, query: NDArray[np.float64], pose: Pose2, radius: float) -> NDArray[np.float64]:
+        """``(2, 2)`` spread (m², the cloud's frame) of the translations of ``query`` placed at
+        ``pose`` that score nearly as well on the search field as ``pose`` itself
+        (at most ``loop_ambiguity_points`` below the best within ``radius``), beyond the
+        optimum's own peak: zero for a match that only one place fits, large along a corridor."""
+        o = self.options
+        res = o.loop_resolution
+        levels, (ox, oy) = fieldgrids
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        cells = np.empty((len(query), 2), dtype=np.int64)
+        cells[:, 0] = np.floor((c * query[:, 0] - s * query[:, 1] + (pose.x - ox)) / res)
+        cells[:, 1] = np.floor((s * query[:, 0] + c * query[:, 1] + (pose.y - oy)) / res)
+        basin = 2.0 * (2.0 * o.sensor_sigma + 0.5 * res) / res  # twice the likelihood field's width, cells
+        m = _equal_scores_moment(levels[0], cells, max(1, int(round(radius / res))), basin,
+                                 o.loop_ambiguity_points)
+        return res * res * np.array([[m[0], m[1]], [m[1], m[2]]])
