@@ -10,7 +10,7 @@ pytest.importorskip("gtsam")
 from seeknav.geometry import Pose2  # noqa: E402
 from seeknav.sensors.laser import LaserScan  # noqa: E402
 from seeknav.sim.raycast import cast_rays  # noqa: E402
-from seeknav.slam.graph_slam import GraphSlam, GraphSlamOptions  # noqa: E402
+from seeknav.slam.graph_slam import _CHI2_3DOF_99, GraphSlam, GraphSlamOptions  # noqa: E402
 from seeknav.slam.scan_slam import ScanSlam  # noqa: E402
 
 N_BEAMS = 241  # a 240-degree, 4 m scanner (like the URG-04LX), so the front end drifts
@@ -248,6 +248,20 @@ def test_visibility_counts_only_points_the_keyframe_could_see():
     assert slam._visible([0], Pose2(), pts).tolist() == [True, True, False, False, True, False]
 
 
+def _harmless(err, information) -> bool:
+    """Whether a closure off the truth by ``err`` cannot bend the map: within 10 cm and 1.5 deg
+    along the directions its edge determines (standard deviation under 10 cm), and within the
+    99 % bound of its own covariance (a closure in the block's corridor, 0.2 to 0.3 m off along
+    it, is an edge that is weak along the corridor)."""
+    e = np.array([err.x, err.y, err.theta])
+    cov = np.linalg.inv(information)
+    vals, vecs = np.linalg.eigh(cov[:2, :2])
+    along = vecs.T @ e[:2]
+    determined = np.sqrt(vals) < 0.1
+    return (bool(np.all(np.abs(along[determined]) < 0.1)) and abs(err.theta) < math.radians(1.5)
+            and float(e @ information @ e) < _CHI2_3DOF_99)
+
+
 def test_small_queries_close_the_loop_without_false_closures():
     # a one-keyframe query holds only 40 to 80 points at the query spacing (as a 4 m scanner's
     # three-keyframe query does on the Mines log): the true closures are partial overlaps that an
@@ -263,7 +277,87 @@ def test_small_queries_close_the_loop_without_false_closures():
         for c in slam.loop_closures:
             if (c.i, c.j) in edges:
                 err = truth[scan_of[c.i]].between(truth[scan_of[c.j]]).between(c.i_T_j)
-                assert math.hypot(err.x, err.y) < 0.1 and abs(err.theta) < math.radians(1.5), (seed, c.i, c.j)
+                assert _harmless(err, c.information), (seed, c.i, c.j)
         assert ate(slam.trajectory(), truth) < 0.1, seed
     # weak closures that would move the map became edges only after a second match agreed
     assert "corroborated" in fates
+
+
+def _straight(a, b, heading, step=0.1) -> list[Pose2]:
+    n = max(1, int(round(math.hypot(b[0] - a[0], b[1] - a[1]) / step)))
+    return [Pose2(a[0] + (b[0] - a[0]) * k / n, a[1] + (b[1] - a[1]) * k / n, heading) for k in range(n)]
+
+
+def _two_visits(segs_first, segs_second, first, second, **options):
+    """A GraphSlam (no loop search of its own, true odometry) that drove ``first`` among
+    ``segs_first`` and then ``second`` among ``segs_second``; its last keyframe's query."""
+    rng = np.random.default_rng(0)
+    slam = GraphSlam(Pose2(), options=GraphSlamOptions(loop_closure=False, **options))
+    for p in first:
+        slam.update(scan_at(p, segs_first, rng), p)
+    for p in second:
+        slam.update(scan_at(p, segs_second, rng), p)
+    j = slam.keyframe_count - 1
+    truth = first + second
+    return slam, j, slam._loop_query(j), [truth[k] for k in slam.keyframe_scan_indices()]
+
+
+def test_a_partial_revisit_is_closed_by_what_the_candidate_could_see():
+    # the room is revisited from the side (a one-keyframe query of the 4 m scanner) after two
+    # boxes were put where the first visit saw free floor: about a third of the query lies where
+    # the first visit's scans reached, and a fifth of that is on the boxes. With 30 as the least
+    # number of points the candidate could see (standing for the Mines log's 20 at its 80-point
+    # queries), the inliers are fewer than that, yet most of what could be seen fits: the
+    # closure is found from guesses 0.2 to 0.4 m and 3 to 5 degrees off, in a 1.08 m window
+    segs = room_segments()
+    boxes = np.array([[1.8, 3.2, 2.3, 3.2], [2.6, 2.8, 2.6, 3.3]])
+    first = _straight((2.0, 2.0), (8.0, 2.0), 0.0)
+    second = [Pose2(2.0, 4.5 + 0.1 * k, math.radians(-80.0)) for k in range(8)]  # backing up
+    opts = GraphSlamOptions(loop_query_keyframes=1, loop_min_inliers=30)
+    slam, j, query, truth = _two_visits(segs, np.vstack((segs, boxes)), first, second,
+                                        loop_query_keyframes=1, loop_min_inliers=30)
+    i = 3
+    true_i_T_j = truth[i].between(truth[j])
+    for off in [(0.2, -0.15, 3.0), (-0.3, 0.3, -5.0)]:
+        claim = truth[j] @ Pose2(off[0], off[1], math.radians(off[2]))
+        c = slam._verify(i, j, query, claim, 1.08, math.radians(10.8))
+        assert c.accepted, (off, c.reason)
+        err = true_i_T_j.between(c.i_T_j)
+        assert math.hypot(err.x, err.y) < 0.05 and abs(err.theta) < math.radians(1.0), off
+        ids = range(max(0, i - opts.loop_candidate_halfwidth), i + opts.loop_candidate_halfwidth + 1)
+        visible = int(slam._visible(ids, slam._graph.nodes[i], c.i_T_j.transform_points(query)).sum())
+        assert visible < 0.6 * len(query)  # a partial overlap
+        assert opts.loop_min_inliers <= visible and round(c.fit * visible) < opts.loop_min_inliers
+
+
+def test_a_match_that_only_one_place_fits_keeps_its_edge_tight():
+    # the same search in the room (no repeated structure): no translation of the revisit's
+    # query fits nearly as well as the match, and the edge keeps the floor of a true closure
+    segs = room_segments()
+    slam, j, query, truth = _two_visits(segs, segs, _straight((2.0, 2.0), (8.0, 2.0), 0.0),
+                                        [Pose2(1.0, 3.0 + 0.1 * k, math.radians(-45.0)) for k in range(8)],
+                                        loop_query_keyframes=1)
+    c = slam._verify(3, j, query, truth[j] @ Pose2(0.2, -0.15, math.radians(3.0)), 1.08, math.radians(10.8))
+    assert c.accepted
+    sd = np.sqrt(np.linalg.eigvalsh(np.linalg.inv(c.information)[:2, :2]))
+    assert sd.max() < 0.06
+
+
+def test_an_aliased_closure_is_rejected():
+    # the room is symmetric about its centre (7, 5) but for its clutter: the robot, truly at the
+    # counterpart of the first stretch's place (north-east of the block, among boxes the first
+    # stretch never came near), is claimed to be back at that stretch (its drift would put it
+    # there). The walls and the block fit; the boxes' points lie where the candidate's scans saw
+    # free floor: no candidate of the stretch accepts the match, from any of the guesses
+    boxes = np.array([[11.4, 6.6, 12.2, 6.6], [12.6, 6.2, 13.0, 6.9], [11.2, 5.0, 11.2, 5.6]])
+    segs = np.vstack((room_segments(), boxes))
+    second = [Pose2(12.0, 5.5 - 0.1 * k, math.radians(100.0)) for k in range(8)]
+    slam, j, query, truth = _two_visits(segs, segs, _straight((2.0, 2.0), (8.0, 2.0), 0.0), second,
+                                        loop_query_keyframes=1)
+    t = truth[j]
+    alias = Pose2(14.0 - t.x, 10.0 - t.y, t.theta + math.pi)  # the counterpart of j's place
+    for i in (2, 3, 5):
+        for off in [(0.0, 0.0, 0.0), (0.2, -0.15, 3.0), (-0.3, 0.3, -5.0)]:
+            c = slam._verify(i, j, query, alias @ Pose2(off[0], off[1], math.radians(off[2])), 1.08,
+                             math.radians(10.8))
+            assert not c.accepted, (i, off, c.reason)
