@@ -189,13 +189,15 @@ class GraphSlamOptions:
         end's errors: on the Radish logs accepted closures err by 3 to 9 cm, up to a degree).
     loop_ambiguity_radius, loop_ambiguity_points
         An accepted closure's edge is weakened along the translations within
-        ``loop_ambiguity_radius`` metres (and the search window) of its match whose correlative
-        score is at most ``loop_ambiguity_points`` below the best there (the score sums the
-        query points' likelihoods, so this is the evidence of that many points fully on a
-        surface): their second moment about the match, beyond the peak of the match itself, is
-        added to its covariance. A corridor or a repeated structure fits (nearly) equally well
-        along itself, and a closure there then ties only the directions it determines instead
-        of bending the map along the others.
+        ``loop_ambiguity_radius`` metres of its match (and within the half-width of the window
+        the match was found in) whose correlative score is at most ``loop_ambiguity_points``
+        below the best there (the score sums the query points' likelihoods, so this is the
+        evidence of that many points fully on a surface): their second moment about the match,
+        beyond the peak of the match itself, is added to its covariance. A corridor or a
+        repeated structure fits (nearly) equally well along itself, and a closure there then
+        ties only the directions it determines instead of bending the map along the others.
+        Looking farther (the candidate's whole window for a match found near the estimate)
+        folded acapulco's map (global error 0.45 m to 3.9-4.4 m).
     loop_corroboration, loop_strong_score
         A verified closure that disagrees with the estimate (it would move the map) and whose
         score is below ``loop_strong_score`` becomes an edge only with a second, independent
