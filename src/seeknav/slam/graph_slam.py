@@ -36,10 +36,10 @@ a robust GTSAM back end.
    behind it), so that a partial overlap (a large hall entered from elsewhere, a short-range
    scanner's revisit) is judged by what overlaps. The edge of an accepted closure is
    weakened along the translations that fit (nearly) as well as its match (a corridor, a
-   repeated structure), so that it ties only what it determines. A weak verified closure that would move the map waits for a second,
-   independent match (a later query matched where it says the robot is, or another closure
-   that implies the same correction) and is dropped without one: a single weak match in a
-   large window may be an alias (the pairwise-consistency idea of E. Olson's single-cluster
+   repeated structure), so that it ties only what it determines. A weak verified closure
+   that would move the map waits for a second, independent match (a later query matched
+   where it says the robot is, or another closure that implies the same correction) and is
+   dropped without one: a single weak match in a large window may be an alias (the pairwise-consistency idea of E. Olson's single-cluster
    graph partitioning, "Recognizing places using spectrally clustered local matches", Robotics
    and Autonomous Systems 57(12), 2009).
 4. **Back end.** Each accepted closure adds an edge and the graph is optimized with
@@ -765,6 +765,18 @@ def _information(cov: NDArray[np.float64], floor: tuple[float, float]) -> NDArra
     return 0.5 * (info + info.T)
 
 
+def _field_cells(query: NDArray[np.float64], thetas: NDArray[np.float64], x: float, y: float,
+                 res: float) -> NDArray[np.int64]:
+    """``(len(thetas), len(query), 2)`` cells (column, row) of a search field with cell ``res``
+    that the query points fall in when rotated by each of ``thetas`` and moved by ``(x, y)``
+    (the translation relative to the field's origin)."""
+    c, s = np.cos(thetas)[:, None], np.sin(thetas)[:, None]
+    cells = np.empty((len(thetas), len(query), 2), dtype=np.int64)
+    cells[:, :, 0] = np.floor((c * query[:, 0] - s * query[:, 1] + x) / res)
+    cells[:, :, 1] = np.floor((s * query[:, 0] + c * query[:, 1] + y) / res)
+    return cells
+
+
 def _voxel(points: NDArray[np.float64], spacing: float) -> NDArray[np.float64]:
     """One point (the first) per ``spacing`` square cell."""
     if len(points) == 0:
@@ -1253,10 +1265,7 @@ class GraphSlam:
         n_half = max(0, int(math.ceil(window_theta / dtheta)))
         thetas = guess.theta + dtheta * np.arange(-n_half, n_half + 1)
         window = max(1, int(math.ceil(window_xy / res)))
-        c, s = np.cos(thetas)[:, None], np.sin(thetas)[:, None]
-        cells = np.empty((len(thetas), len(query), 2), dtype=np.int64)
-        cells[:, :, 0] = np.floor((c * query[:, 0] - s * query[:, 1] + (guess.x - ox)) / res)
-        cells[:, :, 1] = np.floor((s * query[:, 0] + c * query[:, 1] + (guess.y - oy)) / res)
+        cells = _field_cells(query, thetas, guess.x - ox, guess.y - oy, res)
         best, a, dx, dy = _branch_and_bound(levels, cells, window, min_score * len(query))
         if a < 0:
             return best / len(query), None
@@ -1607,10 +1616,7 @@ class GraphSlam:
         o = self.options
         res = o.loop_resolution
         levels, (ox, oy) = fieldgrids
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
-        cells = np.empty((len(query), 2), dtype=np.int64)
-        cells[:, 0] = np.floor((c * query[:, 0] - s * query[:, 1] + (pose.x - ox)) / res)
-        cells[:, 1] = np.floor((s * query[:, 0] + c * query[:, 1] + (pose.y - oy)) / res)
+        cells = _field_cells(query, np.array([pose.theta]), pose.x - ox, pose.y - oy, res)[0]
         basin = 2.0 * (2.0 * o.sensor_sigma + 0.5 * res) / res  # twice the likelihood field's width, cells
         m = _equal_scores_moment(levels[0], cells, max(1, int(round(radius / res))), basin,
                                  o.loop_ambiguity_points)
