@@ -1025,14 +1025,6 @@ class LandmarkMission(TracedMission):
         along = self._corridor_points(heading, length, ignore=ignore)
         return length if along.size == 0 else max(0.0, min(length, float(along.min()) - self.config.body_radius))
 
-    def _walk_to_board(self, heading: float, centre: NDArray[np.float64], radius: float) -> float:
-        """How far the body (``body_radius``) can walk along ``heading`` (radians, robot frame)
-        before it touches the obstacle points within ``radius`` of ``centre`` (``base_link``:
-        the board walked up to, which :meth:`_free_length` leaves out)."""
-        points = self._obstacle_points()
-        near = points[np.linalg.norm(points - np.asarray(centre)[:2], axis=1) <= radius] if points.size else points
-        return walk_before_touching(near, heading, self.config.body_radius)
-
     def _corridor_points(self, heading: float, length: float, *, contact_weight: int = 1,
                          ignore: tuple[NDArray[np.float64], float] | None = None) -> NDArray[np.float64]:
         """How far along ``heading`` the obstacle points inside its corridor lie, metres."""
@@ -1164,7 +1156,7 @@ class LandmarkMission(TracedMission):
         if hit is not None and not self._looks_like(name, hit[1], frame):
             hit = None
         if hit is not None:
-            located, why = self._fix(name, hit[1], frame)
+            located, check = self._fix(name, hit[1], frame)
         if located is None and self._frames_seen_in_state < 6:
             return  # a few frames to recognize it in
         self._verify_tries += 1
@@ -1191,11 +1183,12 @@ class LandmarkMission(TracedMission):
             self._step_back(-error, "verify")
             return
         # what stands in the way, the board itself aside (an oblique board's near edge is closer);
-        # the board's own points only as far as the round body would touch them (a board at 50-60
-        # degrees to the line of sight has its near edge within the body's radius to the side)
+        # the board's own points (those the fix verified: not a stray echo near it) only as far as
+        # the round body would touch them (a board at 50-60 degrees to the line of sight has its
+        # near edge within the body's radius to the side)
         board = (self.landmarks[name].width or 0.6) / 2 + 0.1
         walk = min(error, self._free_length(bearing, error, ignore=(located.point, board)),
-                   self._walk_to_board(bearing, located.point, board))
+                   walk_before_touching(check.points, bearing, cfg.body_radius))
         if walk < 0.02:
             if within:  # as close as the way allows, and within the tolerance
                 self._arrival_verified(name, located)
