@@ -42,3 +42,11 @@ def test_points_beside_or_behind_the_way_do_not_limit_it():
     # the same points seen along another heading: the one at (0.5, 0.25) is now straight ahead
     assert math.isclose(walk_before_touching(aside, math.atan2(0.25, 0.5), 0.2), math.hypot(0.5, 0.25) - 0.2)
     assert walk_before_touching(np.array([[0.1, 0.05]]), 0.0, 0.2) == 0.0  # already touching
+
+
+def test_a_stray_return_before_the_board_does_not_stop_the_walk_when_several_points_are_asked_for():
+    board = _board(0.40, 0.0, 0.6)
+    stray = np.vstack([board, [[0.22, 0.01]]])  # one echo 18 cm before the board
+    assert math.isclose(walk_before_touching(stray, 0.0, 0.2), 0.02, abs_tol=1e-3)
+    assert math.isclose(walk_before_touching(stray, 0.0, 0.2, min_points=3), 0.20, abs_tol=1e-3)
+    assert walk_before_touching(stray[-1:], 0.0, 0.2, min_points=3) == math.inf

@@ -121,14 +121,17 @@ def frame_is_informative(image: NDArray[np.uint8], *, max_clipped_fraction: floa
     return bool(clipped <= max_clipped_fraction * image.size)
 
 
-def walk_before_touching(points: NDArray[np.float64], heading: float, radius: float) -> float:
-    """How far a round body can walk straight before it touches one of ``points``.
+def walk_before_touching(points: NDArray[np.float64], heading: float, radius: float, *,
+                         min_points: int = 1) -> float:
+    """How far a round body can walk straight before it touches ``min_points`` of ``points``.
 
     The body, of ``radius`` metres, starts at the origin of the points' frame and walks along
     ``heading`` (radians, that frame); a point ``along`` metres ahead and ``across`` to the side
     (``|across| < radius``) is touched after ``along - sqrt(radius^2 - across^2)``. This is the
     exact limit for a board seen at a steep angle, whose near edge comes within the body's
-    radius to the side before its centre is reached.
+    radius to the side before its centre is reached. ``min_points`` > 1: what several laser
+    points show, not one stray return (a spurious echo next to the board's own returns passes
+    the neighbour check of :func:`confirmed_returns` at short range).
 
     Parameters
     ----------
@@ -138,12 +141,14 @@ def walk_before_touching(points: NDArray[np.float64], heading: float, radius: fl
         Direction of the walk, radians.
     radius
         The body's radius, metres.
+    min_points
+        The body stops at the ``min_points``-th point it would touch.
 
     Returns
     -------
     float
-        Metres, ``>= 0`` (0 when a point already touches the body); ``inf`` when no point lies
-        in the body's way.
+        Metres, ``>= 0`` (0 when that many points already touch the body); ``inf`` when fewer
+        than ``min_points`` lie in the body's way.
 
     Examples
     --------
@@ -158,10 +163,11 @@ def walk_before_touching(points: NDArray[np.float64], heading: float, radius: fl
     across = -pts[:, 0] * s_ + pts[:, 1] * c
     inside = np.abs(across) < radius
     ahead = along[inside] + np.sqrt(radius * radius - across[inside] ** 2) > 0  # not already passed
-    if not ahead.any():
+    k = max(1, int(min_points))
+    if np.count_nonzero(ahead) < k:
         return math.inf
     reach = along[inside][ahead] - np.sqrt(radius * radius - across[inside][ahead] ** 2)
-    return float(max(0.0, reach.min()))
+    return float(max(0.0, np.partition(reach, k - 1)[k - 1]))
 
 
 def confirmed_returns(scan: LaserScan, *, max_gap: float = 0.20) -> NDArray[np.bool_]:
@@ -1031,7 +1037,7 @@ class LandmarkMission(TracedMission):
         the board walked up to, which :meth:`_free_length` leaves out)."""
         points = self._obstacle_points()
         near = points[np.linalg.norm(points - np.asarray(centre)[:2], axis=1) <= radius] if points.size else points
-        return walk_before_touching(near, heading, self.config.body_radius)
+        return walk_before_touching(near, heading, self.config.body_radius, min_points=3)
 
     def _corridor_points(self, heading: float, length: float, *, contact_weight: int = 1,
                          ignore: tuple[NDArray[np.float64], float] | None = None) -> NDArray[np.float64]:
