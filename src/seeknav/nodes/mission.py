@@ -70,7 +70,9 @@ def run_mission_node(node: Node, scenario: Any, *, out: Path, config: Any = None
                       clock=robot.now, on_wait=wait, on_pause=on_pause, on_resume=on_resume)
     look = RemoteLook(node)
     trained = [p for p in scenario.world.posters if p.role in ("forward", "back")]
-    landmarks = [Landmark(p.name, p.role) for p in trained]  # names and roles only: the recognizer node has the models
+    # the recognizer node has the models; the mission keeps what its checks need: the board's
+    # width (the laser fix) and the training image (the arrival's look-alike check)
+    landmarks = [Landmark(p.name, p.role, width=getattr(p, "width", None), image=p.texture) for p in trained]
     speaker = make_speaker(out / "speech", echo=echo)
     mission = LandmarkMission(robot, landmarks, speaker=speaker, config=config, rng=None, initial_pose=scenario.robot.start,
                               slam=slam, look=look)
