@@ -42,10 +42,15 @@ def test_the_arrival_at_a_look_alike_is_not_taken_for_the_landmark(run_landmark_
     fake[:, graf.shape[1] // 2:] = bikes[:, graf.shape[1] // 2:]
     cv2.imwrite(str(tmp_path / "graf-b.png"), fake)
     (tmp_path / "scene.yaml").write_text(SCENE)
-    mission, _, sim, _ = run_landmark_mission(load_scenario(tmp_path / "scene.yaml"), 1, max_time=45.0)
-    assert "F1" not in mission.visited and mission.status != "succeeded"
-    rejected = [e for e in mission.trace if e.event == "look-alike" and e.detail.startswith("F1")]
-    assert rejected  # the robot walked up to the look-alike (seen first) and looked at it closely
-    # F1's estimate is the look-alike's place: the arrival there was refused, not counted
+    mission, _, sim, _ = run_landmark_mission(load_scenario(tmp_path / "scene.yaml"), 1, max_time=90.0)
+    refused = [e for e in mission.trace if e.event == "look-alike-refused" and e.detail.startswith("F1")]
+    assert refused  # the robot walked up to the look-alike (seen first), looked at it closely, refused it
+    # and then found F1 itself: reached where it truly is, its estimate there, not at the look-alike
+    assert "F1" in mission.visited
     estimate = mission.latest_estimates()["F1"].position
-    assert np.linalg.norm(estimate - sim.world.poster("lookalike").center[:2]) < 0.3
+    assert np.linalg.norm(estimate - sim.world.poster("F1").center[:2]) < 0.15
+    truth = sim.truth.trajectory()
+    stamps = np.array([t.stamp for t in truth])
+    arrival = next(a for a in mission.arrivals if a["landmark"] == "F1")
+    pose = truth[int(np.argmin(np.abs(stamps - arrival["t"])))].map_T_base
+    assert abs(np.linalg.norm(sim.world.poster("F1").center[:2] - pose.translation) - 0.30) <= 0.10

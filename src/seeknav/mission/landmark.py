@@ -287,6 +287,11 @@ class LandmarkMissionConfig:
         landmarks trained without their image are not checked): a look-alike poster (the same
         template, title or pictogram, other content) matches the model with many inliers on
         what they share, but not here.
+    lookalike_radius, max_lookalikes
+        Where a look-alike was refused at arrival, the landmark mapped there is forgotten and a
+        later fix within ``lookalike_radius`` metres of that place is the look-alike again (the
+        search looks on); at most ``max_lookalikes`` such places per landmark, then an arrival
+        that cannot be confirmed ends the mission as before.
     stall_after, max_stalls
         An approach that gets no closer (by 5 cm) for ``stall_after`` seconds, the way blocked
         where no detour is free, steps aside (``sidestep``) and looks again, ``max_stalls``
@@ -347,6 +352,8 @@ class LandmarkMissionConfig:
     arrival_tolerance: float = 0.10
     arrival_tries: int = 4
     min_appearance: float = 0.85
+    lookalike_radius: float = 0.5
+    max_lookalikes: int = 2
     sidestep: float = 0.4
     stall_after: float = 10.0
     max_stalls: int = 3
@@ -377,6 +384,8 @@ class LandmarkMissionConfig:
             raise ValueError("need arrival_tolerance > 0, arrival_tries >= 1 and max_rejections >= 0")
         if not -1.0 <= self.min_appearance <= 1.0:
             raise ValueError(f"min_appearance must be in [-1, 1], got {self.min_appearance}")
+        if not (self.lookalike_radius > 0 and self.max_lookalikes >= 0):
+            raise ValueError("need lookalike_radius > 0 and max_lookalikes >= 0")
         if self.localization not in LOCALIZATIONS:
             raise ValueError(f"localization must be one of {', '.join(LOCALIZATIONS)}, got {self.localization!r}")
 
@@ -553,6 +562,10 @@ class LandmarkMission(TracedMission):
         self._verify_tries = 0
         self._verify_frames = 0
         self._verify_rounds: dict[str, int] = {}
+        # where a look-alike was walked to and refused at arrival, per landmark (map points): a
+        # fix there is the look-alike again
+        self._refused: dict[str, list[NDArray[np.float64]]] = {}
+        self._lookalike_here = False
         self._last_good_frame = self._last_scan_time = robot.now()
         self.skipped_frames = 0
         c = self.config.controller
@@ -705,6 +718,11 @@ class LandmarkMission(TracedMission):
         obs, pose = located.observation, self.pose
         seen = np.array([pose.x + obs.range * math.cos(pose.theta + obs.bearing),
                          pose.y + obs.range * math.sin(pose.theta + obs.bearing)])
+        refused = [float(np.linalg.norm(seen - p)) for p in self._refused.get(name, [])]
+        if refused and min(refused) < self.config.lookalike_radius:
+            self._log("look-alike", f"{name}: this fix is {min(refused):.2f} m from where a look-alike was "
+                                    "refused: not the landmark")
+            return "look-alike"
         self._last_fix[name] = (self.robot.now(), seen)
         result = self.ekf.update([located.observation])
         outside = [r for r in result.rejected if r.reason == "label_outside_gate" and r.landmark_id is not None]
@@ -842,6 +860,9 @@ class LandmarkMission(TracedMission):
             self._build_map()
             self._say("found")
         outcome = self._observe(name, det, frame)
+        if outcome == "look-alike":  # the one refused at arrival: look on
+            self._nothing_here()
+            return
         # recognized but out of the laser's reach, or a board that looks too small for the laser
         # to see as one (a small or far one: few beams hit it, the rest pass beside it)
         small = float(np.ptp(det.outline[:, 0])) < self.config.min_outline_px
@@ -977,6 +998,7 @@ class LandmarkMission(TracedMission):
             self._log("at-safe-distance", f"{self.target}: {distance:.2f} m by the estimate"
                                           f"{', the way ahead blocked' if blocked else ''}; measuring")
             self._verify_tries = 0
+            self._lookalike_here = False
             self._enter("verify")
             return
         if distance > self.config.near_distance and now - self._last_seen > self.config.lost_after:
@@ -1169,6 +1191,7 @@ class LandmarkMission(TracedMission):
         located = None
         if hit is not None and not self._looks_like(name, hit[1], frame):
             hit = None
+            self._lookalike_here = True
         if hit is not None:
             located, _ = self._fix(name, hit[1], frame)
         if located is None and self._frames_seen_in_state < 6:
@@ -1240,9 +1263,23 @@ class LandmarkMission(TracedMission):
 
     def _unverified(self, name: str, why: str) -> None:
         """The arrival at ``name`` could not be confirmed: search for it again once, then stop."""
+        self._log("arrival-unverified", f"{name}: {why}")
+        lid = self._landmark_ids.get(name)
+        refused = self._refused.setdefault(name, [])
+        if self._lookalike_here and lid is not None and len(refused) < self.config.max_lookalikes:
+            # a look-alike was walked to: remember where, forget the landmark mapped there, and
+            # search for the real one
+            refused.append(np.array(self.ekf.landmark(lid).position, dtype=float))
+            self.ekf.retire(lid)
+            self._landmark_ids.pop(name, None)
+            self._log("look-alike-refused", f"{name}: a look-alike stands at ({refused[-1][0]:.2f}, "
+                                            f"{refused[-1][1]:.2f}); searching for the landmark itself")
+            self.target = None
+            self._searched = 0.0
+            self._step_back(0.2, "search")
+            return
         rounds = self._verify_rounds.get(name, 0) + 1
         self._verify_rounds[name] = rounds
-        self._log("arrival-unverified", f"{name}: {why}")
         if rounds >= 2:
             self._finish("failed", "not_verified", f"could not confirm the arrival at {name}: {why}")
             return
