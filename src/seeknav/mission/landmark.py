@@ -7,7 +7,8 @@ landmark by the laser range along the camera bearing (so only recognized objects
 landmarks), adds it to EKF-SLAM, and walks to it with the fractional-order heading controller,
 checking that it stays in view, until the safe distance; there it recognizes the landmark
 again (the view must also look like its training image, so a look-alike poster that shares
-features with it is not taken for it) and measures the distance to its board with the laser,
+features with it is not taken for it: the place of a refused look-alike is remembered and the
+search looks on for the landmark itself) and measures the distance to its board with the laser,
 and has arrived only when that is the safe distance (within ``arrival_tolerance``); then it
 turns right and looks for the next.
 After ``forward_landmarks`` forward landmarks it turns around and walks back to a back
