@@ -5,7 +5,6 @@ mid-recording leaves a bag with every scan recorded before."""
 from __future__ import annotations
 
 import dataclasses
-import threading
 
 import numpy as np
 import pytest
@@ -39,21 +38,10 @@ def test_implausible_sensor_parameters_are_one_line(tmp_path, cli, change, words
 
 
 def test_duration_is_wall_time_when_every_frame_is_bad(tmp_path, cli):
-    stop = threading.Event()
     with UrgEmulator(sequence_source([np.ones(N)]), speed=1.0) as emu:
-        def spoil():  # every scan the sensor sends has a wrong check character
-            while not stop.is_set():
-                emu.corrupt_next_checksum()
-                stop.wait(0.002)
-
-        spoiler = threading.Thread(target=spoil, daemon=True)
-        spoiler.start()
-        try:
-            code, out, err = cli(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--duration", "1.5",
-                                  "--json"])
-        finally:
-            stop.set()
-            spoiler.join()
+        emu.corrupt_checksums()  # every scan the sensor sends has a wrong check character
+        code, out, err = cli(["laser", "--port", emu.port, "--out", str(tmp_path / "bag"), "--duration", "1.5",
+                              "--json"])
     assert code == 0, err
     import json
 

@@ -18,7 +18,7 @@ advancing one scan period per scan. The sensor's time-stamp is emulated millisec
 power-on (24 bits, wrapping).
 
 Faults for tests, each taking effect at the next scan sent (or at once): :meth:`UrgEmulator.inject_garbage`,
-:meth:`UrgEmulator.corrupt_next_checksum`, :meth:`UrgEmulator.stop_responding`,
+:meth:`UrgEmulator.corrupt_next_checksum`, :meth:`UrgEmulator.corrupt_checksums`, :meth:`UrgEmulator.stop_responding`,
 :meth:`UrgEmulator.unplug` (close the pty; with ``link`` the emulator comes back on a new pty
 behind the same symbolic link, as a re-plugged USB device comes back behind its udev name).
 
@@ -300,6 +300,7 @@ class UrgEmulator:
         self._out = bytearray()
         self._inbuf = b""
         self._faults: deque[tuple[str, int]] = deque()
+        self._corrupt_all = False
         self._silent = False
         self._unplug_request: float | None = None
         self._replug_at: float | None = None
@@ -372,6 +373,12 @@ class UrgEmulator:
     def corrupt_next_checksum(self) -> None:
         """Give one data line of the next scan a wrong check character."""
         self._add_fault("checksum", 0)
+
+    def corrupt_checksums(self, on: bool = True) -> None:
+        """Give every scan from now on a wrong check character (a sensor whose every frame is
+        bad), until called with ``False``."""
+        with self._lock:
+            self._corrupt_all = bool(on)
 
     def stop_responding(self) -> None:
         """Go silent: read and ignore commands, send nothing (queued bytes are dropped)."""
@@ -658,6 +665,8 @@ class UrgEmulator:
         with self._lock:
             faults = list(self._faults)
             self._faults.clear()
+            if self._corrupt_all and ("checksum", 0) not in faults:
+                faults.append(("checksum", 0))
         intact = True
         prefix = b""
         for kind, n in faults:
