@@ -893,16 +893,14 @@ class FindObjectMission(TracedMission):
         """The index of the first of ``goals`` (map points) the robot can stand on in ``nav``'s
         costmap; where only provisional contact marks cover them all, those are dropped (said in
         the trace) and the goals tried again. None when none can be stood on."""
-        for relaxed in (False, True):
-            if relaxed:
-                if not goals or not nav.costmap.drop_provisional_marks():
-                    return None
-                self._log("relaxed", "the provisional contact marks cover every goal: keeping only what the "
-                                     "contacts prove")
-            for i, goal in enumerate(goals):
-                if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED:
-                    return i
-        return None
+        def first() -> int | None:
+            return next((i for i, goal in enumerate(goals) if int(nav.costmap.cost_at(goal)[0]) < INSCRIBED), None)
+
+        i = first()
+        if i is None and goals and nav.costmap.drop_provisional_marks():
+            self._log("relaxed", "the provisional contact marks cover every goal: keeping only what the contacts prove")
+            i = first()
+        return i
 
     def _tick_approaching(self, scan, frame) -> None:
         cfg = self.config

@@ -61,7 +61,7 @@ from seeknav.slam.errors import TargetNotLocalized
 from seeknav.slam.target import locate_target, verify_board
 from seeknav.vision.affine_views import DEFAULT_TILTS
 from seeknav.vision.features import FeatureMethod, Features
-from seeknav.vision.recognition import Detection, FeatureRecognizer
+from seeknav.vision.recognition import Detection, FeatureRecognizer, appearance_agreement
 
 __all__ = ["LandmarkMission", "LandmarkMissionConfig", "Landmark", "Sighting", "LINES", "train_landmarks",
            "frame_is_informative", "confirmed_returns", "walk_before_touching"]
@@ -1241,8 +1241,6 @@ class LandmarkMission(TracedMission):
         """Whether the frame looks like ``name``'s training image where ``detection`` puts it
         (``min_appearance``; True when the image or the homography is unknown, or too little
         of the outline is in view to tell)."""
-        from seeknav.vision.recognition import appearance_agreement
-
         image = self.landmarks[name].image
         if image is None or detection.homography is None:
             return True
@@ -1270,20 +1268,16 @@ class LandmarkMission(TracedMission):
         if self._lookalike_here and lid is not None and len(refused) < self.config.max_lookalikes:
             # a look-alike was walked to: remember where, forget the landmark mapped there, and
             # search for the real one
-            refused.append(np.array(self.ekf.landmark(lid).position, dtype=float))
-            self.ekf.retire(lid)
+            refused.append(np.array(self.ekf.retire(lid).position, dtype=float))
             self._landmark_ids.pop(name, None)
             self._log("look-alike-refused", f"{name}: a look-alike stands at ({refused[-1][0]:.2f}, "
                                             f"{refused[-1][1]:.2f}); searching for the landmark itself")
-            self.target = None
-            self._searched = 0.0
-            self._step_back(0.2, "search")
-            return
-        rounds = self._verify_rounds.get(name, 0) + 1
-        self._verify_rounds[name] = rounds
-        if rounds >= 2:
-            self._finish("failed", "not_verified", f"could not confirm the arrival at {name}: {why}")
-            return
+        else:
+            rounds = self._verify_rounds.get(name, 0) + 1
+            self._verify_rounds[name] = rounds
+            if rounds >= 2:
+                self._finish("failed", "not_verified", f"could not confirm the arrival at {name}: {why}")
+                return
         self.target = None
         self._searched = 0.0
         self._step_back(0.2, "search")
